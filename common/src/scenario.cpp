@@ -1,0 +1,305 @@
+#include "paonav/common/scenario.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "paonav/common/noise.h"
+
+namespace paonav {
+namespace {
+
+constexpr double kGravity = 9.80665;
+
+// Minimum-jerk profile: zero velocity and acceleration at both ends.
+double minimumJerk(double tau) {
+  tau = std::clamp(tau, 0.0, 1.0);
+  return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+}
+
+Vec3 unitVector(uint64_t seed, uint64_t index) {
+  Vec3 v = gaussian3(seed, kStreamScenarioMotion, index);
+  if (v.norm() < 1e-9) v = Vec3::UnitX();
+  return v.normalized();
+}
+
+double uniformIn(uint64_t seed, uint64_t index, double lo, double hi) {
+  return lo + (hi - lo) * uniform01(seed, kStreamScenarioMotion + 1, index);
+}
+
+// Is the marker fully in the image and facing the camera enough to be tracked?
+bool trackable(const CameraIntrinsics& cam, const Pose& camMarker, double sizeM, double maxViewDeg) {
+  for (const Vec3& c : markerCorners(sizeM)) {
+    auto px = cam.project(camMarker.apply(c));
+    if (!px || !cam.inImage(*px, 0.06 * cam.width)) return false;
+  }
+  const Vec3 normalC = camMarker.q * Vec3::UnitZ();
+  const Vec3 toCamera = -camMarker.t.normalized();
+  return rad2deg(std::acos(std::clamp(normalC.dot(toCamera), -1.0, 1.0))) <= maxViewDeg;
+}
+
+}  // namespace
+
+const char* phaseKindName(PhaseKind kind) {
+  switch (kind) {
+    case PhaseKind::kIdle: return "idle";
+    case PhaseKind::kCalibrationMove: return "calibration-move";
+    case PhaseKind::kCalibrationHold: return "calibration-hold";
+    case PhaseKind::kTransfer: return "transfer";
+    case PhaseKind::kRegistration: return "registration";
+    case PhaseKind::kAttach: return "attach";
+    case PhaseKind::kReorientMove: return "reorient-move";
+    case PhaseKind::kReorientHold: return "reorient-hold";
+  }
+  return "?";
+}
+
+const char* faultKindName(FaultKind kind) {
+  switch (kind) {
+    case FaultKind::kImuNackBurst: return "imu_nack_burst";
+    case FaultKind::kImuCorruptBytes: return "imu_corrupt_bytes";
+    case FaultKind::kImuSelfReset: return "imu_self_reset";
+    case FaultKind::kImuFrozenOutput: return "imu_frozen_output";
+    case FaultKind::kCameraBlackout: return "camera_blackout";
+  }
+  return "?";
+}
+
+Result<FaultKind> parseFaultKind(const std::string& s) {
+  for (FaultKind k : {FaultKind::kImuNackBurst, FaultKind::kImuCorruptBytes, FaultKind::kImuSelfReset,
+                      FaultKind::kImuFrozenOutput, FaultKind::kCameraBlackout})
+    if (s == faultKindName(k)) return k;
+  return Error(ErrorCode::kInvalidArgument, "unknown fault kind \"" + s + "\"");
+}
+
+
+Scenario Scenario::builtIn() {
+  ScenarioSpec s;
+  s.name = "default";
+  s.seed = 20161001;
+  // IMU behind the marker, upside down and turned 90 degrees, with the few
+  // degrees of mounting error that calibration exists to find.
+  s.qAI = Quat(rotX(kPi) * rotZ(kPi / 2) * expSO3(Vec3(deg2rad(1.2), deg2rad(-0.8), deg2rad(1.5))));
+  // Supine patient: APP normal (z_P, anterior) close to up, table turned 20 degrees.
+  s.qWP = Quat(rotZ(deg2rad(20.0)) * rotX(deg2rad(3.0)));
+  // Camera on the iliac crest looking distally-laterally at the fragment.
+  s.camInPelvis = {Quat(rotZ(deg2rad(-15.0)) * rotX(deg2rad(115.0))), Vec3(-0.08, 0.12, 0.05)};
+  s.occlusions = {};
+  Scenario sc;
+  sc.spec_ = std::move(s);
+  sc.generate();
+  // The default shows the IMU carrying on: the marker is hidden during
+  // reorientation 8 (move and hold) and half covered during reorientation 14.
+  if (const Phase* m = sc.findPhase("reorient-move-8"); m) {
+    const Phase* h = sc.findPhase("reorient-8");
+    sc.spec_.occlusions.push_back({m->start, h ? h->end : m->end, 1.0});
+  }
+  if (const Phase* h = sc.findPhase("reorient-14"); h) sc.spec_.occlusions.push_back({h->start, h->end, 0.4});
+  return sc;
+}
+
+Result<Scenario> Scenario::fromSpec(ScenarioSpec spec) {
+  if (spec.motion.calibrationPoses < 0 || spec.motion.reorientations < 0)
+    return Error(ErrorCode::kInvalidArgument, "pose counts must not be negative");
+  Scenario sc;
+  sc.spec_ = std::move(spec);
+  sc.generate();
+  return sc;
+}
+
+void Scenario::generate() {
+  const MotionSpec& m = spec_.motion;
+  const CameraIntrinsics& cam = spec_.camera.intrinsics;
+  const Pose pelvisCamera = spec_.camInPelvis;  // T_P_C
+  const uint64_t seed = spec_.seed;
+  phases_.clear();
+  keys_.clear();
+
+  TimeNs t = 0;
+  auto addPhase = [&](std::string name, PhaseKind kind, double seconds, int index) {
+    Phase p{std::move(name), kind, t, t + secToNs(seconds), index};
+    t = p.end;
+    phases_.push_back(p);
+  };
+  auto inPelvis = [&](const Pose& camMarker) { return pelvisCamera * camMarker; };
+
+  // Calibration: the hand-held marker in front of the camera, facing it.
+  const Quat facing(rotX(kPi));
+  const Pose calibBase{facing, Vec3(0.0, 0.0, m.calibrationDistanceM)};
+  keys_.push_back({0, inPelvis(calibBase)});
+  addPhase("idle", PhaseKind::kIdle, m.idleS, 0);
+  keys_.push_back({t, inPelvis(calibBase)});
+  for (int j = 1; j <= m.calibrationPoses; ++j) {
+    // Axes cycle through the marker's x, y and z with random perturbation so
+    // that the motion axes span all three dimensions (calibration needs it).
+    Pose pose;
+    for (uint64_t attempt = 0;; ++attempt) {
+      const uint64_t k = static_cast<uint64_t>(j) * 64 + attempt;
+      Vec3 axis = Vec3::Unit((j - 1) % 3) + 0.5 * unitVector(seed, 1000 + k);
+      axis.normalize();
+      const double angle = deg2rad(m.calibrationTiltDeg * uniformIn(seed, 2000 + k, 0.6, 1.3)) *
+                           (uniform01(seed, kStreamScenarioMotion + 2, k) < 0.5 ? -1.0 : 1.0);
+      const Vec3 offset(uniformIn(seed, 3000 + k, -0.02, 0.02), uniformIn(seed, 4000 + k, -0.015, 0.015),
+                        m.calibrationDistanceM + uniformIn(seed, 5000 + k, -0.02, 0.02));
+      pose = {facing * expQuat(axis * angle), offset};
+      if (trackable(cam, pose, spec_.marker.sizeM, 55.0) || attempt > 50) break;
+    }
+    addPhase("calibration-move-" + std::to_string(j), PhaseKind::kCalibrationMove, m.calibrationMoveS, j);
+    keys_.push_back({t, inPelvis(pose)});
+    addPhase("calibration-" + std::to_string(j), PhaseKind::kCalibrationHold, m.calibrationHoldS, j);
+    keys_.push_back({t, inPelvis(pose)});
+  }
+
+  // Registration device: marker axes = APP axes (R_P_A = I), out of view.
+  const Pose regPose{Quat::Identity(), Vec3(0.0, 0.25, 0.10)};
+  addPhase("transfer-registration", PhaseKind::kTransfer, m.transferS, 0);
+  keys_.push_back({t, regPose});
+  addPhase("registration", PhaseKind::kRegistration, m.registrationS, 0);
+  keys_.push_back({t, regPose});
+
+  // Marker on the fragment, tilted from frontal about an in-plane axis.
+  const Vec3 tiltAxis = Vec3(1.0, 0.5, 0.0).normalized();
+  const Pose camMarker0{facing * expQuat(tiltAxis * deg2rad(m.markerTiltDeg)), Vec3(0.01, -0.005, m.markerDistanceM)};
+  const Pose native = inPelvis(camMarker0);
+  addPhase("transfer-fragment", PhaseKind::kTransfer, m.transferS, 0);
+  keys_.push_back({t, native});
+  addPhase("attach", PhaseKind::kAttach, m.attachS, 0);
+  keys_.push_back({t, native});
+
+  // Reorientations about the acetabular centre, each from the native pose.
+  const Vec3 pivotP = native.apply(Vec3(0.0, -0.01, -m.pivotOffsetM));
+  for (int k = 1; k <= m.reorientations; ++k) {
+    Pose pose;
+    for (uint64_t attempt = 0;; ++attempt) {
+      const uint64_t key = 100000 + static_cast<uint64_t>(k) * 64 + attempt;
+      const double angle = deg2rad(uniformIn(seed, key, m.reorientMinDeg, m.reorientMaxDeg));
+      const Quat dR = expQuat(unitVector(seed, key) * angle);
+      pose = {(dR * native.q).normalized(), pivotP + dR * (native.t - pivotP)};
+      if (trackable(cam, pelvisCamera.inverse() * pose, spec_.marker.sizeM, 60.0) || attempt > 50) break;
+    }
+    addPhase("reorient-move-" + std::to_string(k), PhaseKind::kReorientMove, m.reorientMoveS, k);
+    keys_.push_back({t, pose});
+    addPhase("reorient-" + std::to_string(k), PhaseKind::kReorientHold, m.reorientHoldS, k);
+    keys_.push_back({t, pose});
+  }
+  addPhase("end", PhaseKind::kIdle, m.endS, 0);
+  keys_.push_back({t, keys_.back().pelvisMarker});
+  duration_ = t;
+}
+
+Pose Scenario::pelvisMarkerAt(TimeNs t) const {
+  if (t <= keys_.front().t) return keys_.front().pelvisMarker;
+  if (t >= keys_.back().t) return keys_.back().pelvisMarker;
+  auto it = std::upper_bound(keys_.begin(), keys_.end(), t, [](TimeNs v, const Key& k) { return v < k.t; });
+  const Key& b = *it;
+  const Key& a = *(it - 1);
+  const double tau = b.t == a.t ? 1.0 : static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
+  return interpolate(a.pelvisMarker, b.pelvisMarker, minimumJerk(tau));
+}
+
+const Phase* Scenario::phaseAt(TimeNs t) const {
+  if (phases_.empty()) return nullptr;
+  if (t < 0) return &phases_.front();
+  for (const Phase& p : phases_)
+    if (t >= p.start && t < p.end) return &p;
+  return &phases_.back();
+}
+
+const Phase* Scenario::findPhase(std::string_view name) const {
+  for (const Phase& p : phases_)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+std::vector<const Phase*> Scenario::phasesOfKind(PhaseKind kind) const {
+  std::vector<const Phase*> out;
+  for (const Phase& p : phases_)
+    if (p.kind == kind) out.push_back(&p);
+  return out;
+}
+
+TimeNs Scenario::trackingStart() const {
+  const Phase* a = findPhase("attach");
+  return a ? a->mid() : 0;
+}
+
+double Scenario::occludedFraction(TimeNs t) const {
+  const Phase* p = phaseAt(t);
+  if (p && (p->kind == PhaseKind::kTransfer || p->kind == PhaseKind::kRegistration)) return 1.0;
+  double f = 0.0;
+  for (const Occlusion& o : spec_.occlusions)
+    if (t >= o.start && t < o.end) f = std::max(f, o.fraction);
+  return f;
+}
+
+GroundTruth Scenario::truth(TimeNs t) const {
+  GroundTruth g;
+  g.t = t;
+  g.pelvisMarker = pelvisMarkerAt(t);
+  g.cameraMarker = spec_.camInPelvis.inverse() * g.pelvisMarker;
+  g.qWI = (spec_.qWP * g.pelvisMarker.q * spec_.qAI).normalized();
+  const double yaw = deg2rad(spec_.imu.yawOffsetDeg + spec_.imu.yawDriftDegPerMin * nsToSec(t) / 60.0);
+  g.qRW = Quat(rotZ(-yaw));
+  g.qRI = (g.qRW * g.qWI).normalized();
+  // Angular rate from a central difference of R_W_I, expressed in I.
+  constexpr TimeNs kDt = 1'000'000;
+  const Quat a = (spec_.qWP * pelvisMarkerAt(t - kDt).q * spec_.qAI).normalized();
+  const Quat b = (spec_.qWP * pelvisMarkerAt(t + kDt).q * spec_.qAI).normalized();
+  g.angularRateI = logQuat(a.conjugate() * alignSign(b, a)) / nsToSec(2 * kDt);
+  g.gravityI = g.qWI.conjugate() * Vec3(0, 0, kGravity);
+  g.occludedFraction = occludedFraction(t);
+  g.phase = phaseAt(t);
+  return g;
+}
+
+ImuReading Scenario::imuReading(TimeNs t) const {
+  const ImuModel& m = spec_.imu;
+  const double period = 1.0 / m.rateHz;
+  const double ts = nsToSec(t);
+  const auto index = static_cast<uint64_t>(std::max(0.0, std::floor(ts / period)));
+  ImuReading r;
+  r.index = index;
+  r.t = secToNs(static_cast<double>(index) * period);
+  const GroundTruth g = truth(r.t - msToNs(m.latencyMs));
+  // The tilt bias is a fixed error of the fusion's gravity estimate: a small
+  // rotation of the reference frame about a horizontal axis.
+  const Vec3 tiltAxis = unitVector(spec_.seed, 77).cwiseProduct(Vec3(1, 1, 0)).normalized();
+  const Quat tilt = expQuat(tiltAxis * deg2rad(m.tiltBiasDeg));
+  const Vec3 noise = gaussian3(spec_.seed, kStreamImuOrientation, index) * deg2rad(m.orientationNoiseDeg);
+  r.qRI = (tilt * g.qRW * g.qWI * expQuat(noise)).normalized();
+  // Heading drift also shows in the gyro as a tiny rate about gravity; it is
+  // below the noise and left out. The bias is constant in I.
+  const Vec3 bias = unitVector(spec_.seed, 78) * deg2rad(m.gyroBiasDps);
+  r.angularRateI = g.angularRateI + bias + gaussian3(spec_.seed, kStreamImuGyro, index) * deg2rad(m.gyroNoiseDps);
+  r.gravityI = g.gravityI + gaussian3(spec_.seed, kStreamImuGravity, index) * 0.01;
+  return r;
+}
+
+Vec3 Scenario::acetabularAxis(TimeNs t) const {
+  const Vec3 n0 = axisFromRadiographic(spec_.plan.side, spec_.plan.nativeRadiographic);
+  const Quat q0 = pelvisMarkerAt(trackingStart()).q;
+  const Quat qt = pelvisMarkerAt(t).q;
+  return (qt * q0.conjugate()) * n0;  // Delta R_P applied to the native axis
+}
+
+AcetabularOrientation Scenario::acetabularOrientation(TimeNs t) const {
+  return orientationFromAxis(spec_.plan.side, acetabularAxis(t)).value();
+}
+
+std::vector<FaultEvent> Scenario::faultsBetween(TimeNs from, TimeNs to) const {
+  std::vector<FaultEvent> out;
+  for (const FaultEvent& f : spec_.faults)
+    if (f.at >= from && f.at < to) out.push_back(f);
+  return out;
+}
+
+bool Scenario::faultActive(FaultKind kind, TimeNs t) const {
+  for (const FaultEvent& f : spec_.faults)
+    if (f.kind == kind && t >= f.at && t < f.at + f.duration) return true;
+  return false;
+}
+
+TimeNs resolveSimEpoch(TimeNs requested, const Clock& clock) {
+  return requested > 0 ? requested : clock.now();
+}
+
+}  // namespace paonav

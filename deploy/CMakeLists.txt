@@ -1,0 +1,10 @@
+# Install rules for systemd units and example configs.
+include(GNUInstallDirs)
+file(GLOB units ${CMAKE_CURRENT_SOURCE_DIR}/systemd/*.service)
+if(units)
+  install(FILES ${units} DESTINATION lib/systemd/system)
+endif()
+file(GLOB examples ${CMAKE_CURRENT_SOURCE_DIR}/config/*.toml)
+if(examples)
+  install(FILES ${examples} DESTINATION ${CMAKE_INSTALL_DATADIR}/paonav/examples)
+endif()

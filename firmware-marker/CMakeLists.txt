@@ -1,0 +1,1 @@
+# firmware-marker: see its issue; filled in by the component's implementation.

@@ -1,0 +1,1 @@
+# firmware-tracker: see its issue; filled in by the component's implementation.

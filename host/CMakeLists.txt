@@ -1,0 +1,1 @@
+# host: see its issue; filled in by the component's implementation.

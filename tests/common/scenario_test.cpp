@@ -1,0 +1,156 @@
+#include <gtest/gtest.h>
+
+#include "paonav/common/scenario.h"
+
+namespace paonav {
+namespace {
+
+TEST(Scenario, BuiltInCoversTheWholeWorkflowInAboutTwoMinutes) {
+  const Scenario sc = Scenario::builtIn();
+  EXPECT_GT(nsToSec(sc.duration()), 100.0);
+  EXPECT_LT(nsToSec(sc.duration()), 150.0);
+  EXPECT_EQ(sc.phasesOfKind(PhaseKind::kCalibrationHold).size(), 12u);
+  EXPECT_EQ(sc.phasesOfKind(PhaseKind::kReorientHold).size(), 20u);
+  ASSERT_NE(sc.findPhase("registration"), nullptr);
+  ASSERT_NE(sc.findPhase("attach"), nullptr);
+  // Phases tile the timeline without gaps.
+  for (size_t i = 1; i < sc.phases().size(); ++i) EXPECT_EQ(sc.phases()[i].start, sc.phases()[i - 1].end);
+}
+
+TEST(Scenario, SameSeedSameNoiseWhateverTheOrder) {
+  const Scenario a = Scenario::builtIn();
+  const Scenario b = Scenario::builtIn();
+  const TimeNs t1 = secToNs(50.123), t2 = secToNs(80.5);
+  const ImuReading b2 = b.imuReading(t2);
+  const ImuReading a1 = a.imuReading(t1);
+  const ImuReading a2 = a.imuReading(t2);
+  const ImuReading b1 = b.imuReading(t1);
+  EXPECT_EQ(a1.qRI.coeffs(), b1.qRI.coeffs());
+  EXPECT_EQ(a2.qRI.coeffs(), b2.qRI.coeffs());
+  EXPECT_EQ(a1.index, static_cast<uint64_t>(5012));
+}
+
+TEST(Scenario, DifferentSeedsDifferentNoise) {
+  ScenarioSpec s = Scenario::builtIn().spec();
+  s.seed = 99;
+  auto other = Scenario::fromSpec(s);
+  ASSERT_TRUE(other.ok());
+  const TimeNs t = secToNs(60.0);
+  EXPECT_NE(Scenario::builtIn().imuReading(t).qRI.coeffs(), other->imuReading(t).qRI.coeffs());
+}
+
+TEST(Scenario, ImuTruthIsConsistentWithTheMarkerPoseAndMounting) {
+  const Scenario sc = Scenario::builtIn();
+  const ScenarioSpec& s = sc.spec();
+  for (double ts : {1.0, 20.0, 45.0, 70.0}) {
+    const GroundTruth g = sc.truth(secToNs(ts));
+    // R_C_A R_A_I = R_C_P R_P_W R_W_I: camera and IMU agree through the chain.
+    const Quat lhs = g.cameraMarker.q * s.qAI;
+    const Quat rhs = s.camInPelvis.q.conjugate() * s.qWP.conjugate() * g.qWI;
+    EXPECT_LT(angleBetween(lhs, rhs), 1e-9);
+    EXPECT_NEAR(g.gravityI.norm(), 9.80665, 1e-9);
+  }
+}
+
+TEST(Scenario, ImuNoiseAndDriftHaveTheConfiguredSize) {
+  const Scenario sc = Scenario::builtIn();
+  const ImuModel& m = sc.spec().imu;
+  // Hold during the first reorientation: truth fixed, measured scatter ~ noise.
+  const Phase* hold = sc.findPhase("reorient-1");
+  ASSERT_NE(hold, nullptr);
+  double sum2 = 0;
+  int n = 0;
+  for (TimeNs t = hold->start + secToNs(0.1); t < hold->end; t += msToNs(10)) {
+    const ImuReading r = sc.imuReading(t);
+    const GroundTruth g = sc.truth(r.t - msToNs(m.latencyMs));
+    const double e = angleBetween(r.qRI, g.qRI);
+    sum2 += e * e;
+    ++n;
+  }
+  const double rmsDeg = rad2deg(std::sqrt(sum2 / n));
+  // Noise (3 axes) plus the tilt bias.
+  const double expected = std::hypot(m.orientationNoiseDeg * std::sqrt(3.0), m.tiltBiasDeg);
+  EXPECT_NEAR(rmsDeg, expected, 0.3 * expected);
+  // Yaw drift: R_R_W turns about gravity at the configured rate.
+  const GroundTruth g0 = sc.truth(0), g1 = sc.truth(secToNs(60.0));
+  EXPECT_NEAR(rad2deg(angleBetween(g0.qRW, g1.qRW)), std::abs(m.yawDriftDegPerMin), 1e-6);
+}
+
+TEST(Scenario, MarkerStaysTrackableDuringReorientations) {
+  const Scenario sc = Scenario::builtIn();
+  const auto& cam = sc.spec().camera.intrinsics;
+  for (const Phase* p : sc.phasesOfKind(PhaseKind::kReorientHold)) {
+    const GroundTruth g = sc.truth(p->mid());
+    for (const Vec3& c : markerCorners(sc.spec().marker.sizeM)) {
+      auto px = cam.project(g.cameraMarker.apply(c));
+      ASSERT_TRUE(px.has_value()) << p->name;
+      EXPECT_TRUE(cam.inImage(*px)) << p->name;
+    }
+  }
+}
+
+TEST(Scenario, AcetabularTruthStartsAtThePlanAndMovesWithTheFragment) {
+  const Scenario sc = Scenario::builtIn();
+  const auto o = sc.acetabularOrientation(sc.trackingStart());
+  EXPECT_NEAR(o.radiographic.inclinationDeg, sc.spec().plan.nativeRadiographic.inclinationDeg, 1e-9);
+  EXPECT_NEAR(o.radiographic.anteversionDeg, sc.spec().plan.nativeRadiographic.anteversionDeg, 1e-9);
+  const Phase* h = sc.findPhase("reorient-3");
+  const auto o3 = sc.acetabularOrientation(h->mid());
+  const double moved = std::hypot(o3.radiographic.inclinationDeg - o.radiographic.inclinationDeg,
+                                  o3.radiographic.anteversionDeg - o.radiographic.anteversionDeg);
+  EXPECT_GT(moved, 1.0);
+}
+
+TEST(Scenario, RegistrationAlignsMarkerWithTheAppAndIsHidden) {
+  const Scenario sc = Scenario::builtIn();
+  const GroundTruth g = sc.truth(sc.findPhase("registration")->mid());
+  EXPECT_LT(angleBetween(g.pelvisMarker.q, Quat::Identity()), 1e-9);
+  EXPECT_EQ(g.occludedFraction, 1.0);
+}
+
+TEST(Scenario, FileOverridesAndPhaseReferencedEvents) {
+  auto doc = parseToml(R"(
+name = "short"
+seed = 5
+[motion]
+calibration_poses = 4
+reorientations = 3
+[imu]
+yaw_drift_deg_per_min = 1.0
+[[occlusion]]
+phase = "reorient-2"
+fraction = 1.0
+[[fault]]
+kind = "imu_self_reset"
+phase = "reorient-1"
+offset_s = 0.5
+)", "short.toml");
+  ASSERT_TRUE(doc.ok());
+  auto sc = Scenario::fromToml(*doc);
+  ASSERT_TRUE(sc.ok()) << sc.error().describe();
+  EXPECT_EQ(sc->phasesOfKind(PhaseKind::kReorientHold).size(), 3u);
+  EXPECT_EQ(sc->spec().imu.yawDriftDegPerMin, 1.0);
+  const Phase* r2 = sc->findPhase("reorient-2");
+  EXPECT_EQ(sc->occludedFraction(r2->mid()), 1.0);
+  EXPECT_EQ(sc->occludedFraction(sc->findPhase("reorient-3")->mid()), 0.0);
+  ASSERT_EQ(sc->spec().faults.size(), 1u);
+  EXPECT_EQ(sc->spec().faults[0].at, sc->findPhase("reorient-1")->start + secToNs(0.5));
+}
+
+TEST(Scenario, BadFileNamesKeyAndReason) {
+  auto doc = parseToml("[[fault]]\nkind = \"meltdown\"\nat_s = 3\n", "bad.toml");
+  auto sc = Scenario::fromToml(*doc);
+  ASSERT_FALSE(sc.ok());
+  EXPECT_NE(sc.error().message.find("fault[0].kind"), std::string::npos) << sc.error().message;
+  auto doc2 = parseToml("[[occlusion]]\nphase = \"nope\"\n", "bad2.toml");
+  auto sc2 = Scenario::fromToml(*doc2);
+  ASSERT_FALSE(sc2.ok());
+  EXPECT_NE(sc2.error().message.find("occlusion[0].phase"), std::string::npos) << sc2.error().message;
+  auto doc3 = parseToml("[imu]\nrate = 5\n", "bad3.toml");
+  auto sc3 = Scenario::fromToml(*doc3);
+  ASSERT_FALSE(sc3.ok());
+  EXPECT_NE(sc3.error().message.find("imu.rate"), std::string::npos) << sc3.error().message;
+}
+
+}  // namespace
+}  // namespace paonav

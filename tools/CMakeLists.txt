@@ -1,0 +1,6 @@
+# Host-side tools (CLI, validation study, benchmarks) and the dev script.
+foreach(sub cli validate bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
