@@ -1,0 +1,138 @@
+#pragma once
+// The host core's front door (issue 5), used by paonavd, the replay tool and
+// the validation study alike. Pure computation: no sockets, no threads, every
+// input carries an explicit timestamp on the HOST clock (the caller converts
+// device times with the clock-offset estimate before calling).
+//
+// Per frame: IMU-predicted ROI or full-frame ArUco detection -> IPPE planar
+// pose (both solutions, IMU picks) -> fusion update (gated). Per IMU sample:
+// fusion prediction. estimate(t) gives the fused R_C_A at any time.
+//
+// This header is the contract between the host core and the daemon: change it
+// only additively, and say so.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "paonav/common/clock.h"
+#include "paonav/common/geometry.h"
+#include "paonav/common/result.h"
+#include "paonav/common/rotation.h"
+
+namespace paonav::host {
+
+// One fused BNO055 sample, already on the host clock.
+struct ImuMeasurement {
+  TimeNs t = 0;                 // host CLOCK_MONOTONIC, ns
+  Quat qRI = Quat::Identity();  // R_R_I, unit
+  Vec3 angularRateI = Vec3::Zero();  // rad/s, in I
+  int calibSys = 0, calibGyro = 0, calibAccel = 0, calibMag = 0;  // CALIB_STAT 0..3
+};
+
+// A decoded 8-bit grayscale image; the pipeline does not keep the pointer.
+struct GrayImageView {
+  const uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  int stride = 0;               // bytes per row, >= width
+};
+
+struct FrameInput {
+  TimeNs t = 0;                 // capture time on the host clock, ns
+  GrayImageView image;
+};
+
+enum class DetectionMode { kNone, kFull, kRoi };
+const char* detectionModeName(DetectionMode mode);  // "", "full", "roi"
+
+enum class FusionKind { kMekf, kPaper, kMarkerOnly, kImuOnly };
+const char* fusionKindName(FusionKind kind);         // "mekf", "paper", "marker-only", "imu-only"
+Result<FusionKind> parseFusionKind(std::string_view name);
+
+struct PipelineOptions {
+  CameraIntrinsics intrinsics;          // at the frame size that will be fed
+  std::string dictionary = "DICT_4X4_50";
+  int markerId = 7;
+  double markerSizeM = 0.035;
+  FusionKind fusion = FusionKind::kMekf;
+  double roiMarginPx = 40.0;            // margin around the predicted corners
+  double maxReprojectionErrorPx = 2.0;  // worse poses are not used for fusion
+  double minIppeRatio = 1.5;            // alternative/chosen error ratio below this = ambiguous
+  double gateChi2 = 16.27;              // innovation gate, chi-square 3 dof (p = 0.999)
+  double opticalTimeoutS = 0.25;        // no accepted optical update for this long = IMU-only
+};
+
+struct FrameResult {
+  TimeNs t = 0;
+  bool found = false;                   // marker with the configured id decoded
+  DetectionMode mode = DetectionMode::kNone;
+  std::array<Eigen::Vector2d, 4> corners{};  // image px, aruco order, sub-pixel
+  bool poseValid = false;
+  Pose cameraMarker;                    // T_C_A, the chosen IPPE solution
+  double reprojectionErrorPx = 0.0;     // RMS of the chosen solution
+  double ippeRatio = 0.0;               // rejected / chosen reprojection error
+  bool ambiguous = false;               // ratio below minIppeRatio
+  bool choseByImu = false;              // the IMU prediction overruled the lower-error solution
+  bool imuAvailable = false;            // IMU samples bracket the frame time
+  Quat qRIAtFrame = Quat::Identity();   // R_R_I slerped at the frame's capture time
+  bool fused = false;                   // the measurement updated the filter
+  bool gated = false;                   // rejected by a gate (reprojection, ambiguity, innovation)
+  std::string gateReason;               // why, when gated
+  double innovationNis = 0.0;
+  double processingMs = 0.0;            // wall time spent in addFrame
+};
+
+struct NavEstimate {
+  TimeNs t = 0;
+  bool valid = false;                   // initialised (first optical fix after calibration)
+  Quat qCA = Quat::Identity();          // fused R_C_A at t
+  double sigmaDeg = 0.0;                // 1-sigma orientation uncertainty
+  bool optical = false;                 // an optical update was accepted within opticalTimeoutS
+  double timeSinceOpticalS = -1.0;      // < 0: never
+  Quat qCR = Quat::Identity();          // current IMU-reference-to-camera alignment R_C_R
+  uint64_t updatesAccepted = 0;
+  uint64_t updatesRejected = 0;
+  double lastNis = 0.0;
+  double lastReprojectionErrorPx = 0.0;
+  double lastIppeRatio = 0.0;
+  double qualityScore = 0.0;            // 0..1
+};
+
+struct PipelineCounters {
+  uint64_t frames = 0, framesRejected = 0;        // rejected: bad size/stride/time
+  uint64_t detectionsRoi = 0, detectionsFull = 0, detectionsMissed = 0;
+  uint64_t imuSamples = 0, imuOutOfOrder = 0, imuDuplicate = 0, imuInvalid = 0;
+};
+
+class Pipeline {
+ public:
+  static Result<std::unique_ptr<Pipeline>> create(const PipelineOptions& options);
+  virtual ~Pipeline() = default;
+
+  // R_A_I from calibration; enables IMU prediction and fusion.
+  virtual Status setCalibration(const Quat& qAI) = 0;
+  virtual void clearCalibration() = 0;
+  // Forget the fused state (the next optical fix re-initialises).
+  virtual void resetFusion() = 0;
+
+  // Errors (state unchanged, counted): non-finite or non-unit quaternion,
+  // time not after the previous sample (out of order / duplicate).
+  virtual Status addImu(const ImuMeasurement& m) = 0;
+  // Errors (state unchanged, counted): null data, size or stride that
+  // disagree with the intrinsics, time before the previous frame.
+  virtual Result<FrameResult> addFrame(const FrameInput& frame) = 0;
+
+  // Fused estimate propagated to t with the IMU samples up to t.
+  virtual NavEstimate estimate(TimeNs t) const = 0;
+  // R_R_I slerped at t from the buffered IMU stream (nullopt outside it).
+  virtual std::optional<Quat> imuAt(TimeNs t) const = 0;
+  // Largest rotation of the IMU within [t - windowS, t], degrees (stillness).
+  virtual std::optional<double> imuMotionDeg(TimeNs t, double windowS) const = 0;
+  virtual PipelineCounters counters() const = 0;
+  virtual const PipelineOptions& options() const = 0;
+};
+
+}  // namespace paonav::host
