@@ -83,6 +83,9 @@ Scenario Scenario::builtIn() {
   s.qWP = Quat(rotZ(deg2rad(20.0)) * rotX(deg2rad(3.0)));
   // Camera on the iliac crest looking distally-laterally at the fragment.
   s.camInPelvis = {Quat(rotZ(deg2rad(-15.0)) * rotX(deg2rad(115.0))), Vec3(-0.08, 0.12, 0.05)};
+  // A small wide-ish camera module: mild barrel distortion, as a calibration
+  // of a Raspberry Pi camera at 1280x720 typically reports.
+  s.camera.intrinsics.dist = {-0.08, 0.12, 0.0005, -0.0003, 0.0};
   s.occlusions = {};
   Scenario sc;
   sc.spec_ = std::move(s);
