@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
+#include <thread>
 
 #include "paonav/testing/child_process.h"
 #include "paonav/testing/ports.h"
@@ -23,8 +24,11 @@ TEST(ChildProcess, StopEndsAProgramThatIgnoresNothingAndKillsOneThatIgnoresTerm)
   auto st = a->stop(std::chrono::milliseconds(2000));
   ASSERT_TRUE(st.has_value());
   EXPECT_EQ(ChildProcess::exitCode(*st), -SIGTERM);
-  auto b = ChildProcess::start({"/bin/sh", "-c", "trap '' TERM; sleep 30"}, "/tmp/paonav-child-b.log");
+  auto b = ChildProcess::start({"/bin/sh", "-c", "trap '' TERM; echo ready; while :; do sleep 0.05; done"},
+                               "/tmp/paonav-child-b.log");
   ASSERT_TRUE(b.ok());
+  for (int i = 0; i < 200 && b->log().find("ready") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   auto st2 = b->stop(std::chrono::milliseconds(200));
   ASSERT_TRUE(st2.has_value());
   EXPECT_EQ(ChildProcess::exitCode(*st2), -SIGKILL);
