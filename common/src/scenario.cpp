@@ -153,7 +153,7 @@ void Scenario::generate() {
   }
 
   // Registration device: marker axes = APP axes (R_P_A = I), out of view.
-  const Pose regPose{Quat::Identity(), Vec3(0.0, 0.25, 0.10)};
+  const Pose regPose{spec_.qRegistrationError, Vec3(0.0, 0.25, 0.10)};
   addPhase("transfer-registration", PhaseKind::kTransfer, m.transferS, 0);
   keys_.push_back({t, regPose});
   addPhase("registration", PhaseKind::kRegistration, m.registrationS, 0);

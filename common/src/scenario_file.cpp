@@ -124,6 +124,8 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   s.qAI = quatFromRotvecDeg(r.numbers("mounting.imu_to_marker_rotvec_deg", rotvecDeg(s.qAI), 3));
   s.qWP = quatFromRotvecDeg(r.numbers("mounting.pelvis_in_world_rotvec_deg", rotvecDeg(s.qWP), 3));
   s.camInPelvis.q = quatFromRotvecDeg(r.numbers("mounting.camera_in_pelvis_rotvec_deg", rotvecDeg(s.camInPelvis.q), 3));
+  s.qRegistrationError = quatFromRotvecDeg(
+      r.numbers("mounting.registration_error_rotvec_deg", rotvecDeg(s.qRegistrationError), 3));
   const auto camT = r.numbers("mounting.camera_in_pelvis_m",
                               {s.camInPelvis.t.x(), s.camInPelvis.t.y(), s.camInPelvis.t.z()}, 3);
   s.camInPelvis.t = Vec3(camT[0], camT[1], camT[2]);

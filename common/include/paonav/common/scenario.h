@@ -145,6 +145,9 @@ struct ScenarioSpec {
   // R_W_P: the pelvis on the table; R_P_C, t_P_C: camera on the pelvis.
   Quat qWP = Quat::Identity();
   Pose camInPelvis;  // T_P_C
+  // The registration device is not perfect: during registration the marker
+  // sits at R_P_A = qRegistrationError instead of the identity.
+  Quat qRegistrationError = Quat::Identity();
   std::vector<Occlusion> occlusions;
   std::vector<FaultEvent> faults;
 };
