@@ -8,3 +8,11 @@ paonav_add_test(NAME common_transport_tests LABEL integration
 paonav_add_test(NAME test_support_tests LABEL unit
   SOURCES child_process_test.cpp
   LIBS paonav::test_support)
+# Debian's interpreter, where python3-protobuf is installed (not a pyenv shim).
+find_program(PAONAV_DEBIAN_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(PAONAV_DEBIAN_PYTHON)
+  add_test(NAME ProtoPythonBindings.EncodeLikeCpp
+           COMMAND ${PAONAV_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_bindings_test.py)
+  set_tests_properties(ProtoPythonBindings.EncodeLikeCpp PROPERTIES LABELS unit
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/proto/python")
+endif()
