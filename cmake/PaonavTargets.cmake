@@ -29,7 +29,11 @@ function(paonav_add_test)
   target_compile_definitions(${T_NAME} PRIVATE
     PAONAV_BINARY_DIR="${PROJECT_BINARY_DIR}"
     PAONAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(env "")
+  if(PAONAV_SANITIZE)
+    set(env ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
+  endif()
   gtest_discover_tests(${T_NAME}
-    PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT}
+    PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT} ${env}
     DISCOVERY_TIMEOUT 60)
 endfunction()
