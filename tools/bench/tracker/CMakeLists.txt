@@ -1,0 +1,13 @@
+# paonav-bench-tracker: scene renderer and JPEG encoder speed.
+set(bench_sources "")
+if(TARGET paonav_tracker_sim)
+  list(APPEND bench_sources render_bench.cpp)
+endif()
+if(bench_sources)
+  add_executable(paonav-bench-tracker ${bench_sources})
+  target_link_libraries(paonav-bench-tracker PRIVATE benchmark::benchmark benchmark::benchmark_main paonav_build_flags)
+  if(TARGET paonav_tracker_sim)
+    target_link_libraries(paonav-bench-tracker PRIVATE paonav::tracker_sim)
+  endif()
+  set_target_properties(paonav-bench-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools/bench)
+endif()
