@@ -21,16 +21,15 @@
 #include "paonav/common/geometry.h"
 #include "paonav/common/result.h"
 #include "paonav/common/rotation.h"
+#include "paonav/host/detection/marker_detector.h"   // DetectionMode, detectionModeName
+#include "paonav/host/fusion/orientation_filter.h"   // FusionKind, FusionOptions, parse/name
+#include "paonav/host/time/imu_buffer.h"             // ImuMeasurement
 
 namespace paonav::host {
 
-// One fused BNO055 sample, already on the host clock.
-struct ImuMeasurement {
-  TimeNs t = 0;                 // host CLOCK_MONOTONIC, ns
-  Quat qRI = Quat::Identity();  // R_R_I, unit
-  Vec3 angularRateI = Vec3::Zero();  // rad/s, in I
-  int calibSys = 0, calibGyro = 0, calibAccel = 0, calibMag = 0;  // CALIB_STAT 0..3
-};
+// ImuMeasurement (one fused BNO055 sample on the host clock) is declared in
+// time/imu_buffer.h, DetectionMode in detection/marker_detector.h, FusionKind
+// in fusion/orientation_filter.h; all are included above.
 
 // A decoded 8-bit grayscale image; the pipeline does not keep the pointer.
 struct GrayImageView {
@@ -45,13 +44,6 @@ struct FrameInput {
   GrayImageView image;
 };
 
-enum class DetectionMode { kNone, kFull, kRoi };
-const char* detectionModeName(DetectionMode mode);  // "", "full", "roi"
-
-enum class FusionKind { kMekf, kPaper, kMarkerOnly, kImuOnly };
-const char* fusionKindName(FusionKind kind);         // "mekf", "paper", "marker-only", "imu-only"
-Result<FusionKind> parseFusionKind(std::string_view name);
-
 struct PipelineOptions {
   CameraIntrinsics intrinsics;          // at the frame size that will be fed
   std::string dictionary = "DICT_4X4_50";
@@ -63,6 +55,13 @@ struct PipelineOptions {
   double minIppeRatio = 1.5;            // alternative/chosen error ratio below this = ambiguous
   double gateChi2 = 16.27;              // innovation gate, chi-square 3 dof (p = 0.999)
   double opticalTimeoutS = 0.25;        // no accepted optical update for this long = IMU-only
+  // Added: the remaining filter tuning (noise densities, ...). Its kind,
+  // gateChi2 and opticalTimeoutS are overridden by the fields above.
+  FusionOptions fusionTuning;
+  // Added: after this long without a found marker the ROI prediction is not
+  // trusted any more and detection runs on the full frame, seconds.
+  double roiMaxAgeS = 0.5;
+  size_t imuCapacity = 4096;            // Added: IMU samples buffered (41 s at 100 Hz)
 };
 
 struct FrameResult {
@@ -83,6 +82,10 @@ struct FrameResult {
   std::string gateReason;               // why, when gated
   double innovationNis = 0.0;
   double processingMs = 0.0;            // wall time spent in addFrame
+  // Added:
+  bool roiTried = false;                // an IMU/last-pose prediction was searched first
+  double predictionErrorDeg = -1.0;     // chosen solution vs the predicted R_C_A; < 0 none
+  int candidates = 0;                   // quads examined by the detector
 };
 
 struct NavEstimate {
@@ -99,6 +102,7 @@ struct NavEstimate {
   double lastReprojectionErrorPx = 0.0;
   double lastIppeRatio = 0.0;
   double qualityScore = 0.0;            // 0..1
+  double alignmentSigmaDeg = 0.0;       // Added: 1-sigma of R_C_R (mekf), degrees
 };
 
 struct PipelineCounters {

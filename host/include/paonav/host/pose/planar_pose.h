@@ -1,0 +1,65 @@
+#pragma once
+// Planar pose of a square marker: IPPE (Collins & Bartoli, via OpenCV's
+// SOLVEPNP_IPPE_SQUARE) returns the two poses a square seen in perspective
+// is consistent with, and their reprojection errors. Near-frontal views make
+// the two errors almost equal and noise picks the wrong one ("pose flip");
+// the IMU-predicted orientation decides instead whenever it is available.
+
+#include <array>
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "paonav/common/geometry.h"
+#include "paonav/common/result.h"
+
+namespace paonav::host {
+
+struct PlanarPoseOptions {
+  double maxReprojectionErrorPx = 2.0;  // RMS above this: "poor", not for fusion
+  double minIppeRatio = 1.5;            // other/chosen error below this: optically ambiguous
+  // The prediction resolves an ambiguity only if the chosen solution is this
+  // much closer to it than the other one (angle ratio) ...
+  double minPredictionRatio = 2.0;
+  // ... and the chosen solution is within this of the prediction, degrees.
+  double maxPredictionErrorDeg = 15.0;
+};
+
+struct PoseSolution {
+  Pose cameraMarker;            // T_C_A (metres)
+  double reprojectionErrorPx = 0.0;  // RMS over the 4 corners, px
+};
+
+struct PlanarPoseResult {
+  std::array<PoseSolution, 2> solutions{};  // sorted by reprojection error, [0] lowest
+  int count = 0;                // 1 or 2
+  int chosen = 0;               // index into solutions
+  bool choseByPrediction = false;  // the prediction overruled the lowest-error one
+  bool hadPrediction = false;
+  double ippeRatio = 0.0;       // error of the other / error of the chosen (large: clear)
+  bool ambiguous = false;       // ippeRatio < minIppeRatio (optically undecidable)
+  bool resolvedByPrediction = false;  // ambiguous, but the prediction clearly picks
+  bool poor = false;            // chosen RMS > maxReprojectionErrorPx
+  double predictionErrorDeg = -1.0;   // angle chosen vs prediction; < 0 without one
+  double otherPredictionErrorDeg = -1.0;
+
+  const PoseSolution& best() const { return solutions[static_cast<size_t>(chosen)]; }
+  // Usable for fusion: not poor, and unambiguous or resolved by the prediction.
+  bool usable() const { return !poor && (!ambiguous || resolvedByPrediction); }
+};
+
+// corners: image px in aruco order (TL, TR, BR, BL of the printed marker),
+// markerSizeM: black square side, intrinsics: the camera at the image's size,
+// predictedQCA: R_C_A predicted from the IMU, if any.
+// Errors: kInvalidArgument (non-finite corners, size <= 0), kDegenerate (no
+// solution from IPPE).
+Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>& corners, double markerSizeM,
+                                            const CameraIntrinsics& intrinsics,
+                                            const std::optional<Quat>& predictedQCA,
+                                            const PlanarPoseOptions& options = {});
+
+// RMS reprojection error of the marker at T_C_A against the corners, px.
+double reprojectionErrorPx(const Pose& cameraMarker, const std::array<Eigen::Vector2d, 4>& corners,
+                           double markerSizeM, const CameraIntrinsics& intrinsics);
+
+}  // namespace paonav::host

@@ -1,0 +1,155 @@
+#include "paonav/host/calibration/hand_eye.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <Eigen/Dense>
+
+#include "paonav/common/geometry.h"
+
+namespace paonav::host {
+namespace {
+
+Mat3 buildM(std::span<const Vec3> a, std::span<const Vec3> b) {
+  Mat3 M = Mat3::Zero();
+  for (size_t j = 0; j < a.size(); ++j) M += b[j] * a[j].transpose();
+  return M;
+}
+
+// (M^T M)^(-1/2) from the eigen-decomposition M^T M = U V U^T.
+Result<Mat3> inverseSqrtMtM(const Mat3& M) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es(M.transpose() * M);
+  const Vec3 v = es.eigenvalues();
+  if (!(v.minCoeff() > 1e-18)) return Error(ErrorCode::kDegenerate, "M^T M is singular: rotation axes do not span 3-D");
+  const Mat3 U = es.eigenvectors();
+  return Mat3(U * v.cwiseSqrt().cwiseInverse().asDiagonal() * U.transpose());
+}
+
+struct Motion {
+  size_t i, j;
+  Vec3 a, b;
+};
+
+std::vector<Motion> motionsOf(std::span<const HandEyePair> pairs, double minMotionRad, long skip) {
+  std::vector<Motion> out;
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    if (static_cast<long>(i) == skip) continue;
+    for (size_t j = i + 1; j < pairs.size(); ++j) {
+      if (static_cast<long>(j) == skip) continue;
+      const Quat dA = pairs[i].qCA.conjugate() * pairs[j].qCA;
+      const Quat dB = pairs[i].qRI.conjugate() * pairs[j].qRI;
+      const Vec3 b = logQuat(dA), a = logQuat(dB);
+      if (a.norm() < minMotionRad || b.norm() < minMotionRad) continue;
+      out.push_back({i, j, a, b});
+    }
+  }
+  return out;
+}
+
+Result<Mat3> solve(const std::vector<Motion>& ms) {
+  std::vector<Vec3> a, b;
+  for (const Motion& m : ms) {
+    a.push_back(m.a);
+    b.push_back(m.b);
+  }
+  return parkMartinRotation(a, b);
+}
+
+}  // namespace
+
+Result<Mat3> parkMartinRotation(std::span<const Vec3> a, std::span<const Vec3> b) {
+  if (a.size() != b.size() || a.size() < 2)
+    return Error(ErrorCode::kInvalidArgument, "need at least two motion pairs of equal count");
+  const Mat3 M = buildM(a, b);
+  PAONAV_ASSIGN_OR_RETURN(const Mat3 inv, inverseSqrtMtM(M));
+  Mat3 X = M * inv;
+  if (X.determinant() < 0) return Error(ErrorCode::kDegenerate, "Park-Martin solution is a reflection");
+  return nearestRotation(X);
+}
+
+Result<Mat3> paperEq15AsPrinted(std::span<const Vec3> a, std::span<const Vec3> b) {
+  if (a.size() != b.size() || a.size() < 2)
+    return Error(ErrorCode::kInvalidArgument, "need at least two motion pairs of equal count");
+  const Mat3 M = buildM(a, b);
+  PAONAV_ASSIGN_OR_RETURN(const Mat3 inv, inverseSqrtMtM(M));
+  return Mat3(inv * M.transpose());
+}
+
+Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const HandEyeOptions& options) {
+  if (static_cast<int>(pairs.size()) < options.minPairs)
+    return Error(ErrorCode::kInvalidArgument, "calibration needs at least " + std::to_string(options.minPairs) +
+                                                  " pairs, got " + std::to_string(pairs.size()));
+  for (const HandEyePair& p : pairs)
+    for (const Quat* q : {&p.qCA, &p.qRI})
+      if (!q->coeffs().allFinite() || std::abs(q->norm() - 1.0) > 1e-2)
+        return Error(ErrorCode::kInvalidArgument, "calibration pair with a non-finite or non-unit quaternion");
+
+  const double minMotion = deg2rad(options.minMotionDeg);
+  const std::vector<Motion> ms = motionsOf(pairs, minMotion, -1);
+  if (ms.size() < 3)
+    return Error(ErrorCode::kDegenerate, "only " + std::to_string(ms.size()) + " motions larger than " +
+                                             std::to_string(options.minMotionDeg) +
+                                             " deg between the pairs: move the marker more between poses");
+  std::vector<Vec3> av, bv;
+  for (const Motion& m : ms) {
+    av.push_back(m.a);
+    bv.push_back(m.b);
+  }
+  const Mat3 M = buildM(av, bv);
+  Eigen::SelfAdjointEigenSolver<Mat3> es(M.transpose() * M);
+  HandEyeResult r;
+  r.pairs = static_cast<int>(pairs.size());
+  r.motions = static_cast<int>(ms.size());
+  r.minEigenvalue = es.eigenvalues()(0);
+  r.axisSpread = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / std::max(es.eigenvalues()(2), 1e-300));
+  if (r.axisSpread < options.minAxisSpread) {
+    // Name the weakest direction in the marker frame (the b's are in A),
+    // which is what the user holds.
+    Mat3 B = Mat3::Zero();
+    for (const Vec3& b : bv) B += b * b.transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3> eb(B);
+    const Vec3 w = eb.eigenvectors().col(0);
+    int axis = 0;
+    w.cwiseAbs().maxCoeff(&axis);
+    return Error(ErrorCode::kDegenerate, "rotation axes are near-parallel (spread " + std::to_string(r.axisSpread) +
+                                             " < " + std::to_string(options.minAxisSpread) +
+                                             "): add poses rotated about the marker's " +
+                                             std::string(1, static_cast<char>('x' + axis)) + " axis");
+  }
+  PAONAV_ASSIGN_OR_RETURN(const Mat3 X, parkMartinRotation(av, bv));
+  r.qAI = Quat(X).normalized();
+
+  double sum2 = 0.0;
+  for (const Motion& m : ms) {
+    const Quat dA = expQuat(m.b), dB = expQuat(m.a);
+    const double e = rad2deg(angleBetween(dA * r.qAI, r.qAI * dB));
+    sum2 += e * e;
+    r.residualMaxDeg = std::max(r.residualMaxDeg, e);
+  }
+  r.residualRmsDeg = std::sqrt(sum2 / static_cast<double>(ms.size()));
+
+  std::vector<Quat> cr;
+  for (const HandEyePair& p : pairs) cr.push_back((p.qCA * r.qAI * p.qRI.conjugate()).normalized());
+  if (auto avg = averageQuaternions(cr); avg.ok()) r.qCR = avg->mean;
+
+  if (options.leaveOneOut && pairs.size() >= 4) {
+    double s2 = 0.0;
+    int n = 0;
+    r.leaveOneOutMaxDeg = 0.0;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      const std::vector<Motion> mk = motionsOf(pairs, minMotion, static_cast<long>(k));
+      if (mk.size() < 3) continue;
+      auto Xk = solve(mk);
+      if (!Xk.ok()) continue;
+      const double e = rad2deg(angleBetween(Quat(*Xk), r.qAI));
+      s2 += e * e;
+      ++n;
+      r.leaveOneOutMaxDeg = std::max(r.leaveOneOutMaxDeg, e);
+    }
+    r.leaveOneOutRmsDeg = n > 0 ? std::sqrt(s2 / n) : -1.0;
+  }
+  return r;
+}
+
+}  // namespace paonav::host

@@ -1,0 +1,218 @@
+#include "paonav/host/detection/marker_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+namespace paonav::host {
+namespace {
+
+struct DictName {
+  const char* name;
+  cv::aruco::PREDEFINED_DICTIONARY_NAME id;
+};
+constexpr DictName kDictionaries[] = {
+    {"DICT_4X4_50", cv::aruco::DICT_4X4_50},       {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+    {"DICT_4X4_250", cv::aruco::DICT_4X4_250},     {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+    {"DICT_5X5_50", cv::aruco::DICT_5X5_50},       {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+    {"DICT_5X5_250", cv::aruco::DICT_5X5_250},     {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+    {"DICT_6X6_50", cv::aruco::DICT_6X6_50},       {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+    {"DICT_6X6_250", cv::aruco::DICT_6X6_250},     {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+    {"DICT_7X7_50", cv::aruco::DICT_7X7_50},       {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+    {"DICT_7X7_250", cv::aruco::DICT_7X7_250},     {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+    {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
+    {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
+    {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
+    {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
+    {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
+};
+
+double sideOf(const MarkerCornersPx& c) {
+  double s = 0.0;
+  for (size_t i = 0; i < 4; ++i) s += (c[(i + 1) % 4] - c[i]).norm();
+  return s / 4.0;
+}
+
+int oddAtLeast3(double v) {
+  int k = std::max(3, static_cast<int>(std::lround(v)));
+  return k | 1;
+}
+
+}  // namespace
+
+const char* detectionModeName(DetectionMode mode) {
+  switch (mode) {
+    case DetectionMode::kNone: return "";
+    case DetectionMode::kFull: return "full";
+    case DetectionMode::kRoi: return "roi";
+  }
+  return "";
+}
+
+Result<cv::Ptr<cv::aruco::Dictionary>> dictionaryByName(const std::string& name) {
+  for (const DictName& d : kDictionaries)
+    if (name == d.name) return cv::aruco::getPredefinedDictionary(d.id);
+  return Error(ErrorCode::kInvalidArgument, "unknown ArUco dictionary '" + name + "' (e.g. DICT_4X4_50)");
+}
+
+Result<MarkerDetector> MarkerDetector::create(const MarkerDetectorOptions& o) {
+  PAONAV_ASSIGN_OR_RETURN(cv::Ptr<cv::aruco::Dictionary> dict, dictionaryByName(o.dictionary));
+  if (o.markerId < 0 || o.markerId >= dict->bytesList.rows)
+    return Error(ErrorCode::kInvalidArgument, "marker id " + std::to_string(o.markerId) + " is not in " +
+                                                  o.dictionary + " (0.." + std::to_string(dict->bytesList.rows - 1) + ")");
+  if (!(o.roiMarginPx >= 0.0)) return Error(ErrorCode::kInvalidArgument, "ROI margin must be >= 0 px");
+  return MarkerDetector(o, dict);
+}
+
+bool MarkerDetector::decode(const cv::Mat& gray, std::array<cv::Point2f, 4>& quad, int* id) const {
+  const int bits = dictionary_->markerSize;
+  const int cells = bits + 2;
+  constexpr int kCellPx = 6;
+  const int side = cells * kCellPx;
+  const cv::Point2f dst[4] = {{0.f, 0.f}, {side - 1.f, 0.f}, {side - 1.f, side - 1.f}, {0.f, side - 1.f}};
+  const cv::Mat H = cv::getPerspectiveTransform(quad.data(), dst);
+  cv::Mat warped;
+  cv::warpPerspective(gray, warped, H, cv::Size(side, side), cv::INTER_NEAREST);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(warped, mean, stddev);
+  if (stddev[0] < 5.0) return false;  // uniform patch: no marker
+  cv::threshold(warped, warped, 125, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  // Count white in the inner part of every cell (aruco's 13 % margin).
+  const int m = static_cast<int>(std::lround(0.13 * kCellPx));
+  cv::Mat cellBits(cells, cells, CV_8UC1);
+  for (int y = 0; y < cells; ++y)
+    for (int x = 0; x < cells; ++x) {
+      const cv::Mat cell = warped(cv::Rect(x * kCellPx + m, y * kCellPx + m, kCellPx - 2 * m, kCellPx - 2 * m));
+      cellBits.at<uint8_t>(y, x) = static_cast<size_t>(cv::countNonZero(cell)) * 2 > cell.total() ? 1 : 0;
+    }
+  int borderErrors = 0;
+  for (int k = 0; k < cells; ++k) {
+    borderErrors += cellBits.at<uint8_t>(0, k) + cellBits.at<uint8_t>(cells - 1, k);
+    if (k > 0 && k < cells - 1) borderErrors += cellBits.at<uint8_t>(k, 0) + cellBits.at<uint8_t>(k, cells - 1);
+  }
+  if (borderErrors > static_cast<int>(options_.maxBorderErrorRate * bits * bits)) return false;
+  int idx = -1, rotation = 0;
+  if (!dictionary_->identify(cellBits(cv::Rect(1, 1, bits, bits)), idx, rotation, options_.maxErrorCorrectionRate))
+    return false;
+  // Same convention as aruco: the first corner becomes the marker's top-left.
+  if (rotation != 0) std::rotate(quad.begin(), quad.begin() + 4 - rotation, quad.end());
+  *id = idx;
+  return true;
+}
+
+bool MarkerDetector::search(const cv::Mat& gray, const cv::Mat& binary, cv::Point offset, MarkerCornersPx* out,
+                            int* candidates, const std::optional<MarkerCornersPx>& near) const {
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(binary, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  const double minPerimeter = 4.0 * options_.minSidePx;
+  double bestScore = -std::numeric_limits<double>::infinity();
+  bool found = false;
+  std::vector<cv::Point> poly;
+  for (const auto& c : contours) {
+    if (static_cast<double>(c.size()) < minPerimeter) continue;
+    cv::approxPolyDP(c, poly, 0.03 * static_cast<double>(c.size()), true);
+    if (poly.size() != 4 || !cv::isContourConvex(poly)) continue;
+    double minSide2 = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < 4; ++i) {
+      const cv::Point d = poly[i] - poly[(i + 1) % 4];
+      minSide2 = std::min(minSide2, static_cast<double>(d.dot(d)));
+    }
+    if (minSide2 < options_.minSidePx * options_.minSidePx) continue;
+    ++*candidates;
+    std::array<cv::Point2f, 4> quad;
+    for (size_t i = 0; i < 4; ++i) quad[i] = cv::Point2f(poly[i] + offset);
+    // Clockwise in the image (y down), as aruco orders candidates.
+    const cv::Point2f v1 = quad[1] - quad[0], v2 = quad[2] - quad[0];
+    if (v1.x * v2.y - v1.y * v2.x < 0) std::swap(quad[1], quad[3]);
+    int id = -1;
+    if (!decode(gray, quad, &id) || id != options_.markerId) continue;
+    MarkerCornersPx corners;
+    for (size_t i = 0; i < 4; ++i) corners[i] = Eigen::Vector2d(quad[i].x, quad[i].y);
+    // The outer contour of the border is the largest decoding quad; with a
+    // prediction, the closest one wins.
+    double score = sideOf(corners);
+    if (near) score = -((corners[0] - (*near)[0]).norm() + (corners[2] - (*near)[2]).norm());
+    if (score > bestScore) {
+      bestScore = score;
+      *out = corners;
+      found = true;
+    }
+  }
+  return found;
+}
+
+void MarkerDetector::refine(const cv::Mat& gray, MarkerCornersPx* corners) const {
+  if (!options_.subPixel) return;
+  // Half-window below half a cell, so the bit edges stay out of it.
+  const double cell = sideOf(*corners) / (dictionary_->markerSize + 2);
+  const int win = std::clamp(static_cast<int>(cell / 2.5), 2, 6);
+  std::vector<cv::Point2f> pts;
+  for (const auto& c : *corners) pts.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
+  for (const auto& p : pts)
+    if (p.x < win + 1 || p.y < win + 1 || p.x > gray.cols - win - 2 || p.y > gray.rows - win - 2) return;
+  cv::cornerSubPix(gray, pts, cv::Size(win, win), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+  for (size_t i = 0; i < 4; ++i) (*corners)[i] = Eigen::Vector2d(pts[i].x, pts[i].y);
+}
+
+Result<MarkerDetection> MarkerDetector::detect(const cv::Mat& gray,
+                                               const std::optional<MarkerCornersPx>& predicted) const {
+  if (gray.empty() || gray.type() != CV_8UC1)
+    return Error(ErrorCode::kInvalidArgument, "marker detection needs a non-empty 8-bit grayscale image");
+  MarkerDetection r;
+  const cv::Rect image(0, 0, gray.cols, gray.rows);
+  if (predicted) {
+    bool finite = true;
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (const auto& c : *predicted) {
+      finite = finite && c.allFinite();
+      x0 = std::min(x0, c.x());
+      y0 = std::min(y0, c.y());
+      x1 = std::max(x1, c.x());
+      y1 = std::max(y1, c.y());
+    }
+    const double side = finite ? sideOf(*predicted) : 0.0;
+    if (finite && side >= options_.minSidePx) {
+      const double m = options_.roiMarginPx;
+      const cv::Rect want(cv::Point(static_cast<int>(std::floor(std::max(-1e6, x0 - m))),
+                                    static_cast<int>(std::floor(std::max(-1e6, y0 - m)))),
+                          cv::Point(static_cast<int>(std::ceil(std::min(1e6, x1 + m))),
+                                    static_cast<int>(std::ceil(std::min(1e6, y1 + m)))));
+      r.roi = want & image;
+      r.roiTried = true;
+      if (r.roi.width > 2 * options_.minSidePx && r.roi.height > 2 * options_.minSidePx) {
+        const cv::Mat sub = gray(r.roi);
+        cv::Mat bin;
+        // The block must be wider than a black run of the code (up to a
+        // few cells) or thick black areas threshold as holes.
+        const int block = std::min(oddAtLeast3(side / 2.0), (std::min(sub.cols, sub.rows) - 1) | 1);
+        cv::adaptiveThreshold(sub, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, std::max(block, 3),
+                              options_.adaptiveC);
+        if (search(gray, bin, r.roi.tl(), &r.corners, &r.candidates, predicted)) {
+          r.found = true;
+          r.mode = DetectionMode::kRoi;
+          refine(gray, &r.corners);
+          return r;
+        }
+      }
+    }
+    if (!options_.fallbackToFull) return r;
+  }
+  cv::Mat bin;
+  if (options_.globalThreshold >= 0)
+    cv::threshold(gray, bin, std::min(options_.globalThreshold, 255), 255, cv::THRESH_BINARY_INV);
+  else
+    cv::threshold(gray, bin, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  if (search(gray, bin, cv::Point(0, 0), &r.corners, &r.candidates, std::nullopt)) {
+    r.found = true;
+    r.mode = DetectionMode::kFull;
+    refine(gray, &r.corners);
+  }
+  return r;
+}
+
+}  // namespace paonav::host

@@ -1,0 +1,52 @@
+#pragma once
+// Bookkeeping shared by every OrientationFilter: time, calibration, the IMU
+// orientation at the filter's time, counters and validation. Each concrete
+// filter adds its state, its propagation and its update (the OpenVINS split).
+
+#include <optional>
+
+#include "paonav/host/fusion/orientation_filter.h"
+
+namespace paonav::host {
+
+class FilterBase : public OrientationFilter {
+ public:
+  explicit FilterBase(const FusionOptions& options) : options_(options) {}
+
+  FusionKind kind() const override { return options_.kind; }
+  bool needsImu() const override { return true; }
+  Status setCalibration(const Quat& qAI) override;
+  void clearCalibration() override;
+  void reset() override;
+  Status propagate(TimeNs t, const std::optional<Quat>& qRI) final;
+  Result<FusionUpdate> update(const MarkerObservation& z) final;
+  FilterEstimate estimate() const final;
+  TimeNs time() const override { return t_; }
+
+ protected:
+  // Concrete parts. dt in seconds (>= 0); qRI is R_R_I at the new time.
+  virtual void resetState() = 0;
+  virtual void doPropagate(double dtS, const std::optional<Quat>& qRI) = 0;
+  // Initialise from the first usable observation; false with a reason when
+  // it cannot (no IMU at that time, say).
+  virtual bool doInitialise(const Quat& zCA, double sigmaRad, std::string* reason) = 0;
+  // NIS of the observation against the current state (3 dof).
+  virtual double doNis(const Quat& zCA, double sigmaRad) const = 0;
+  virtual void doUpdate(const Quat& zCA, double sigmaRad) = 0;
+  virtual void fillEstimate(FilterEstimate* e) const = 0;
+  virtual bool ignoresMarker() const { return false; }
+
+  FusionOptions options_;
+  std::optional<Quat> qAI_;           // R_A_I
+  std::optional<Quat> qRI_;           // R_R_I at t_, if the IMU covered t_
+  std::optional<Quat> prevQRI_;       // R_R_I at the previous time (for increments)
+  TimeNs t_ = 0;
+  bool haveTime_ = false;
+  bool valid_ = false;
+  std::optional<TimeNs> lastOpticalT_;
+  uint64_t accepted_ = 0, rejected_ = 0;
+  int consecutiveRejected_ = 0;
+  double lastNis_ = 0.0;
+};
+
+}  // namespace paonav::host
