@@ -1,0 +1,11 @@
+# Host core tests: known answers for detection, pose, fusion, calibration,
+# registration, tracking and the pipeline's behaviour on bad input.
+paonav_add_test(NAME host_unit_tests LABEL unit
+  SOURCES time_test.cpp planar_pose_test.cpp fusion_test.cpp hand_eye_test.cpp
+          registration_tracking_test.cpp detection_test.cpp pipeline_test.cpp
+  LIBS paonav::host)
+target_include_directories(host_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+paonav_add_test(NAME host_integration_tests LABEL integration TIMEOUT 120
+  SOURCES pipeline_e2e_test.cpp
+  LIBS paonav::host)
+target_include_directories(host_integration_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
