@@ -20,7 +20,8 @@ Result<Study> parseStudy(const TomlDocument& doc) {
       r.fail("modes", "\"" + m + "\" is not one of: mekf, paper, marker-only, imu-only");
   if (s.modes.empty()) r.fail("modes", "needs at least one mode");
   NoiseModel& n = s.noise;
-  n.cornerNoisePx = r.number("noise.corner_px", n.cornerNoisePx, {0, 10});
+  n.pixelNoiseSigma = r.number("noise.pixel_noise", n.pixelNoiseSigma, {0, 50});
+  n.blurSigmaPx = r.number("noise.blur_sigma_px", n.blurSigmaPx, {0, 10});
   n.imuOrientationNoiseDeg = r.number("noise.imu_orientation_noise_deg", n.imuOrientationNoiseDeg, {0, 10});
   n.imuTiltBiasDeg = r.number("noise.imu_tilt_bias_deg", n.imuTiltBiasDeg, {0, 10});
   n.yawDriftDegPerMin = r.number("noise.yaw_drift_deg_per_min", n.yawDriftDegPerMin, {-60, 60});
@@ -69,6 +70,8 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   s.marker.sizeM = c.markerSizeM;
   s.plan.side = c.side;
   s.plan.nativeRadiographic = c.native;
+  s.camera.pixelNoiseSigma = study.noise.pixelNoiseSigma;
+  s.camera.blurSigmaPx = study.noise.blurSigmaPx;
   s.imu.orientationNoiseDeg = study.noise.imuOrientationNoiseDeg;
   s.imu.tiltBiasDeg = study.noise.imuTiltBiasDeg;
   s.imu.yawDriftDegPerMin = study.noise.yawDriftDegPerMin;

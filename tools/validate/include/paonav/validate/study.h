@@ -14,7 +14,8 @@
 namespace paonav::validate {
 
 struct NoiseModel {
-  double cornerNoisePx = 0.2;             // ArUco corner localisation, 1 sigma per coordinate
+  double pixelNoiseSigma = 2.0;           // camera sensor noise, gray levels, 1 sigma
+  double blurSigmaPx = 0.7;               // optics blur, pixels
   double imuOrientationNoiseDeg = 0.05;   // BNO055 fused quaternion white noise, 1 sigma per axis
   double imuTiltBiasDeg = 0.1;            // BNO055 roll/pitch offset
   double yawDriftDegPerMin = 0.5;         // BNO055 IMUPLUS heading drift

@@ -1,0 +1,165 @@
+// paonav-validate: the paper's plastic-bone study (3 pelvises x 2 hips x 20
+// random reorientations, compared with a reference tracker), replicated in
+// simulation through the same host core as paonavd.
+
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include <unistd.h>
+
+#include "paonav/common/atomic_file.h"
+#include "paonav/common/log.h"
+#include "paonav/validate/report.h"
+#include "paonav/validate/runner.h"
+#include "paonav/validate/study.h"
+
+using namespace paonav;
+using namespace paonav::validate;
+
+namespace {
+
+class ProgressBoard {
+ public:
+  ProgressBoard(std::vector<std::string> names, bool enabled) : names_(std::move(names)), done_(names_.size(), 0.0), enabled_(enabled) {}
+  void set(size_t i, double f) {
+    std::lock_guard lock(m_);
+    const bool finished = f >= 1.0 && done_[i] < 1.0;
+    done_[i] = f;
+    if (!enabled_) return;
+    if (!tty_) {  // a log file gets one line per finished case, not a redrawn bar
+      if (finished) std::fprintf(stderr, "case %s done\n", names_[i].c_str());
+      return;
+    }
+    double total = 0;
+    for (double d : done_) total += d;
+    total /= static_cast<double>(done_.size());
+    const int width = 30;
+    const int filled = static_cast<int>(total * width);
+    std::fprintf(stderr, "\r[%.*s%*s] %5.1f %%  %s %3.0f %%   ", filled, "##############################",
+                 width - filled, "", total * 100, names_[i].c_str(), f * 100);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_ && tty_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<double> done_;
+  bool enabled_;
+  bool tty_ = ::isatty(STDERR_FILENO) != 0;
+  std::mutex m_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Replicate the paper's validation study in simulation: every case runs the whole\n"
+      "workflow (calibration, APP registration, t0, random reorientations) through the\n"
+      "host core on rendered camera frames and simulated BNO055 samples, once per fusion\n"
+      "mode, and compares the angles with a reference tracker.\n\n"
+      "Writes to --out: measurements.csv (one row per reorientation and mode),\n"
+      "summary.json (per mode under modes.<name>), fig5.png and fig5.svg (the paper's\n"
+      "Fig. 5 box plot), and prints a table.\n\n"
+      "Examples:\n"
+      "  paonav-validate                          # the default paper study\n"
+      "  paonav-validate --study tools/validate/studies/occlusion.toml --out occl\n"
+      "  paonav-validate --print-default-study > my-study.toml",
+      "paonav-validate"};
+  app.set_version_flag("--version", std::string("paonav-validate ") + PAONAV_VERSION);
+  std::string studyPath, outDir = "validation-out", size = "1280x720";
+  double fps = 30.0;
+  unsigned jobs = std::max(1u, std::thread::hardware_concurrency());
+  bool quiet = false, printDefault = false;
+  app.add_option("--study", studyPath, "study TOML file (default: the built-in paper study)");
+  app.add_option("--out", outDir, "output directory")->capture_default_str();
+  app.add_option("--size", size, "rendered frame size WIDTHxHEIGHT")->capture_default_str();
+  app.add_option("--fps", fps, "camera frame rate")->check(CLI::Range(1.0, 120.0))->capture_default_str();
+  app.add_option("--jobs", jobs, "cases run in parallel")->check(CLI::Range(1u, 64u))->capture_default_str();
+  app.add_flag("--quiet", quiet, "no progress output");
+  app.add_flag("--print-default-study", printDefault, "print the built-in study file and exit");
+  CLI11_PARSE(app, argc, argv);
+  log::setProgramName("paonav-validate");
+
+  if (printDefault) {
+    std::cout << defaultStudyToml();
+    return 0;
+  }
+  auto study = loadStudy(studyPath);
+  if (!study) {
+    std::cerr << "paonav-validate: " << study.error().message << "\n";
+    return 2;
+  }
+  RunOptions ro;
+  if (std::sscanf(size.c_str(), "%dx%d", &ro.width, &ro.height) != 2 || ro.width < 64 || ro.height < 64) {
+    std::cerr << "paonav-validate: --size \"" << size << "\" is not WIDTHxHEIGHT\n";
+    return 2;
+  }
+  ro.fps = fps;
+
+  const size_t n = study->cases.size();
+  std::vector<std::string> names;
+  for (const auto& c : study->cases) names.push_back(c.name);
+  if (!quiet)
+    std::fprintf(stderr, "study %s: %zu cases x %d reorientations, modes:", study->name.c_str(), n,
+                 study->reorientations);
+  if (!quiet) {
+    for (const auto& m : study->modes) std::fprintf(stderr, " %s", m.c_str());
+    std::fprintf(stderr, "\n");
+  }
+  ProgressBoard board(names, !quiet);
+  std::vector<std::optional<Result<CaseResult>>> results(n);
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> pool;
+  for (unsigned w = 0; w < std::min<size_t>(jobs, n); ++w)
+    pool.emplace_back([&] {
+      for (size_t i; (i = next.fetch_add(1)) < n;) {
+        RunOptions o = ro;
+        o.progress = [&board, i](double f) { board.set(i, f); };
+        results[i] = runCase(*study, i, o);
+      }
+    });
+  for (auto& t : pool) t.join();
+  board.finish();
+
+  std::vector<CaseResult> cases;
+  for (size_t i = 0; i < n; ++i) {
+    if (!results[i]->ok()) {
+      std::cerr << "paonav-validate: case " << names[i] << ": " << results[i]->error().message << "\n";
+      return 1;
+    }
+    cases.push_back(results[i]->value());
+  }
+  auto modes = summarise(*study, cases);
+  if (!modes) {
+    std::cerr << "paonav-validate: " << modes.error().message << "\n";
+    return 1;
+  }
+  const std::filesystem::path out(outDir);
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) {
+    std::cerr << "paonav-validate: cannot create " << out << ": " << ec.message() << "\n";
+    return 1;
+  }
+  Status st = writeMeasurementsCsv(cases, out / "measurements.csv");
+  if (st) st = writeFileAtomic(out / "summary.json", summaryJson(*study, cases, *modes).dump(2) + "\n");
+  if (st) st = writeBoxPlot(boxPlotData(*study, *modes), out / "fig5.png", out / "fig5.svg");
+  if (!st) {
+    std::cerr << "paonav-validate: " << st.error().message << "\n";
+    return 1;
+  }
+  std::printf("%s", summaryTable(*modes).c_str());
+  for (const CaseResult& c : cases)
+    std::printf("  %-6s calibration %.3f deg off (%d pairs, residual %.3f deg), registration %.3f deg off, %.0f frames/s\n",
+                c.caseName.c_str(), c.calibrationErrorDeg, c.calibrationPairs, c.calibrationResidualDeg,
+                c.registrationErrorDeg, c.framesPerSecond);
+  std::printf("wrote %s/{measurements.csv,summary.json,fig5.png,fig5.svg}\n", out.c_str());
+  return 0;
+}
