@@ -1,0 +1,70 @@
+// hil 2: the marker leaves the camera's view for more than 10 s of
+// reorientations; the IMU carries on with the scenario's yaw drift.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "hil_checks.h"
+
+namespace paonav::hil {
+namespace {
+
+constexpr const char* kScenario = R"(
+name = "hil-occlusion"
+seed = 11
+[imu]
+yaw_drift_deg_per_min = 1.0
+[motion]
+idle_s = 2.0
+calibration_poses = 8
+calibration_move_s = 0.8
+calibration_hold_s = 1.2
+transfer_s = 1.5
+registration_s = 3.0
+attach_s = 3.0
+reorientations = 8
+reorient_move_s = 1.0
+reorient_hold_s = 1.6
+end_s = 1.0
+[[occlusion]]
+phase = "reorient-move-3"
+end_phase = "reorient-6"
+fraction = 1.0
+)";
+
+TEST(HilOcclusion, ImuCarriesTheEstimateWithinTwoDegreesAndOpticalTrackingReturns) {
+  HilOptions o;
+  o.name = "occlusion";
+  o.scenarioToml = kScenario;
+  auto sys = LoopbackSystem::start(o);
+  ASSERT_TRUE(sys.ok()) << sys.error().describe();
+  LoopbackSystem& s = **sys;
+  auto wf = s.runWorkflowToTracking();
+  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
+
+  const double from = s.phaseStartS("reorient-move-3");
+  const double to = s.phaseEndS("reorient-6");
+  ASSERT_GE(to - from, 10.0) << "the occlusion must last at least 10 s";
+  s.sleepUntilScenario(nsToSec(s.scenario().duration()) - 0.3);
+  const auto nav = s.nav();
+
+  // Give detection a few frames at either edge of the occlusion.
+  const SpanError before = spanError(s, nav, s.phaseStartS("reorient-2"), from);
+  const SpanError during = spanError(s, nav, from + 0.4, to);
+  const SpanError after = spanError(s, nav, s.phaseStartS("reorient-7"), s.phaseEndS("reorient-8"));
+  std::ostringstream f;
+  f << "occluded " << (to - from) << " s: max error RI " << during.maxRI << " deg, RA " << during.maxRA
+    << " deg over " << during.live << " live states (" << during.imuOnly << " IMU-only); before "
+    << before.optical << " optical states, after " << after.optical;
+  report("occlusion", f.str());
+  ASSERT_GT(during.samples, 500) << s.logs();
+  EXPECT_EQ(during.live, during.samples) << "the IMU must keep the output live while the marker is hidden";
+  EXPECT_GT(during.imuOnly, during.samples * 9 / 10) << "mode must be TRACKING_IMU_ONLY while occluded";
+  EXPECT_LE(during.maxRI, 2.0);
+  EXPECT_LE(during.maxRA, 2.0);
+  EXPECT_GT(before.optical, 0);
+  EXPECT_GT(after.optical, after.samples / 2) << "optical tracking must come back";
+}
+
+}  // namespace
+}  // namespace paonav::hil
