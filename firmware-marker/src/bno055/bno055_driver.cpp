@@ -10,6 +10,7 @@ namespace {
 
 constexpr TimeNs kChipIdPoll = 10 * kNsPerMs;
 constexpr TimeNs kDuplicateRepoll = 2 * kNsPerMs;
+constexpr TimeNs kOnTime = 1 * kNsPerMs;
 constexpr const char* kLog = "bno055";
 
 std::string hex2(unsigned v) {
@@ -375,8 +376,14 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
       escalation_ = 1;  // a frozen fusion needs a reset, not a wait
       return std::nullopt;
     }
+    if (options_.latchTime) {
+      // Latch times are known (simulated chip): a duplicate only follows a
+      // late poll that already took this slot's sample; keep the schedule.
+      next_ = nextPollAfter(clock_.now());
+      return std::nullopt;
+    }
     // Polled before the next latch: look again shortly.
-    repolled_ = true;
+    repolled_ = lastPollOnTime_;
     next_ = now + kDuplicateRepoll;
     return std::nullopt;
   }
@@ -399,10 +406,12 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
   }
   Sample s = std::move(**r);
   lastChange_ = now;
+  lastPollOnTime_ = s.readTimeNs - scheduled < kOnTime;
   if (repolled_) {
-    // The latch came between our poll and the re-poll: move the phase later
-    // so the next polls land after the latch (the real chip's clock drifts
-    // against ours; the simulated one never triggers this).
+    // The latch came between an on-time poll and the re-poll: move the
+    // phase later so the next polls land after the latch (the real chip's
+    // oscillator drifts against our clock). A duplicate after a late poll
+    // says nothing about the phase and does not count.
     phaseAdjust_ = (phaseAdjust_ + kDuplicateRepoll) % period_;
     repolled_ = false;
   }

@@ -150,7 +150,12 @@ void SimBno055::refreshOutputs(TimeNs now) {
   const ImuReading r = scenario_.imuReading(simNow);
   if (r.index == shownIndex_) return;
   shownIndex_ = r.index;
-  latch_ = options_.epoch + r.t;
+  // The latch time is the first nanosecond at which the scenario shows this
+  // sample: r.t is computed in floating point and can sit 1 ns before it, so
+  // that imuReading(latch - epoch) would return the previous sample.
+  TimeNs latchT = r.t;
+  for (int i = 0; i < 4 && scenario_.imuReading(latchT).index < r.index; ++i) ++latchT;
+  latch_ = options_.epoch + latchT;
 
   const uint8_t unitSel = page0_[addr(Reg::kUnitSel)];
   auto remap = AxisRemap::fromRegisters(page0_[addr(Reg::kAxisMapConfig)], page0_[addr(Reg::kAxisMapSign)]);

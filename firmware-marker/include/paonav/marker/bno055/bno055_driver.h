@@ -180,6 +180,7 @@ class Bno055Driver {
   DataBlock lastBlock_{};
   bool haveLastBlock_ = false;
   bool repolled_ = false;
+  bool lastPollOnTime_ = false;
   TimeNs phaseAdjust_ = 0;
   TimeNs lastChange_ = 0;
   TimeNs nextVerify_ = 0;

@@ -1,0 +1,343 @@
+// The real BNO055 driver against the simulated chip: start-up, streaming that
+// matches the scenario, every fault and its recovery, the calibration profile
+// round trip and the axis remap. All on a manual clock.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <iostream>
+#include <unistd.h>
+
+#include "paonav/common/atomic_file.h"
+#include "sim_rig.h"
+
+namespace paonav::marker::bno055 {
+namespace {
+using testing::kEpoch;
+using testing::RigOptions;
+using testing::SimRig;
+
+constexpr TimeNs kMs = kNsPerMs;
+
+std::filesystem::path tempPath(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("paonav-marker-test-" + std::to_string(::getpid()) + "-" + name);
+}
+
+// Streams for a while so a fault can be injected in steady state.
+void warmUp(SimRig& rig) {
+  rig.runUntil(2 * kNsPerSec);
+  ASSERT_TRUE(rig.driver->streaming());
+}
+
+TEST(Bno055Driver, StartsWithSoftResetAndStreamsAfterThePowerOnTime) {
+  SimRig rig;
+  EXPECT_EQ(rig.driver->state(), DriverState::kReset);
+  auto samples = rig.runUntil(600 * kMs);
+  EXPECT_TRUE(samples.empty());
+  EXPECT_EQ(rig.driver->state(), DriverState::kWaitChipId);
+  samples = rig.runUntil(1000 * kMs);
+  EXPECT_EQ(rig.driver->state(), DriverState::kStreaming);
+  EXPECT_GE(samples.size(), 30u);
+  EXPECT_EQ(rig.driver->counters().softResets, 1u);
+  EXPECT_EQ(rig.chip->stats().softResets, 1u);
+  EXPECT_NE(rig.driver->chipInfo().find("0xA0"), std::string::npos);
+}
+
+TEST(Bno055Driver, WritesAndVerifiesItsRegisterTable) {
+  RigOptions o;
+  o.driver.remap = AxisRemap::fromPlacement("P0").value();
+  SimRig rig(o);
+  rig.runUntil(1 * kNsPerSec);
+  ASSERT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kOprMode)), 0x08);  // IMUPLUS by default
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kUnitSel)), kUnitGyrRps);
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kAxisMapConfig)), 0x21);
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kAxisMapSign)), 0x04);
+  EXPECT_EQ(rig.chip->stats().droppedWrites, 0u);  // it waited for every mode switch
+}
+
+TEST(Bno055Driver, SamplesMatchTheScenarioAtTheirLatchTimes) {
+  SimRig rig;
+  const auto samples = rig.runUntil(3 * kNsPerSec);
+  ASSERT_GE(samples.size(), 200u);
+  TimeNs prev = 0;
+  for (const Sample& s : samples) {
+    const TimeNs onGrid = (s.captureTimeNs - kEpoch + 5) / (10 * kMs) * (10 * kMs);
+    EXPECT_LE(std::abs(s.captureTimeNs - kEpoch - onGrid), 2) << "capture time is the scenario latch time";
+    EXPECT_GT(s.captureTimeNs, prev);
+    prev = s.captureTimeNs;
+    const ImuReading r = rig.chip->scenario().imuReading(s.captureTimeNs - kEpoch);
+    EXPECT_LT(rig.errorDeg(s), 0.02);  // 2^-14 quantisation
+    EXPECT_LT((s.data.angularRateI - r.angularRateI).norm(), 2.0 / 900.0);
+    EXPECT_LT((s.data.gravityI - r.gravityI).norm(), 0.02);
+    EXPECT_EQ(s.status.oprMode, 0x08);
+    EXPECT_EQ(s.status.sysStatus, 5);
+    EXPECT_EQ(s.readRetries, 0u);
+  }
+  // No gaps: every 10 ms latch was read exactly once.
+  EXPECT_NEAR(static_cast<double>(samples.back().captureTimeNs - samples.front().captureTimeNs),
+              static_cast<double>(samples.size() - 1) * 10 * kMs, 2.0);
+}
+
+TEST(Bno055Driver, NdofModeIsSelectable) {
+  RigOptions o;
+  o.driver.mode = OprMode::kNdof;
+  SimRig rig(o);
+  const auto samples = rig.runUntil(5 * kNsPerSec);
+  ASSERT_FALSE(samples.empty());
+  EXPECT_EQ(samples.back().status.oprMode, 0x0C);
+  EXPECT_EQ(samples.back().data.calibration.magnetometer, 3);
+}
+
+TEST(Bno055Driver, AxisRemapMustMatchTheMounting) {
+  const auto mount = AxisRemap::fromAxes({"y", "-x", "z"}).value();
+  RigOptions wrong;
+  wrong.chip.mounting = mount;  // driver keeps the default remap
+  SimRig bad(wrong);
+  auto samples = bad.runUntil(1500 * kMs);
+  ASSERT_FALSE(samples.empty());
+  EXPECT_GT(bad.errorDeg(samples.back()), 45.0);
+
+  RigOptions right = wrong;
+  right.driver.remap = mount;
+  SimRig good(right);
+  samples = good.runUntil(1500 * kMs);
+  ASSERT_FALSE(samples.empty());
+  for (const Sample& s : samples) EXPECT_LT(good.errorDeg(s), 0.02);
+  const ImuReading r = good.chip->scenario().imuReading(samples.back().captureTimeNs - kEpoch);
+  EXPECT_LT((samples.back().data.gravityI - r.gravityI).norm(), 0.02);
+}
+
+TEST(Bno055Driver, RemapChangesReportedAxesAsTheDatasheetSays) {
+  // Mounting identity, remap X <- y, Y <- -x: vectors come out rotated -90 deg about z.
+  RigOptions o;
+  o.driver.remap = AxisRemap::fromAxes({"y", "-x", "z"}).value();
+  SimRig rig(o);
+  const auto samples = rig.runUntil(1500 * kMs);
+  ASSERT_FALSE(samples.empty());
+  const Sample& s = samples.back();
+  const ImuReading r = rig.chip->scenario().imuReading(s.captureTimeNs - kEpoch);
+  const Mat3 m = o.driver.remap.matrix();
+  EXPECT_LT((s.data.gravityI - m * r.gravityI).norm(), 0.02);
+  EXPECT_LT(rad2deg(angleBetween(s.data.qRI, Quat(r.qRI.toRotationMatrix() * m.transpose()))), 0.02);
+}
+
+TEST(Bno055Driver, ShortNackBurstRecoversWithoutAReset) {
+  SimRig rig;
+  warmUp(rig);
+  const auto before = rig.driver->counters();
+  rig.chip->injectNackBurst(200 * kMs);
+  rig.runFor(1 * kNsPerSec);
+  const auto& c = rig.driver->counters();
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(c.recoveries, before.recoveries + 1);
+  EXPECT_EQ(c.softResets, before.softResets);
+  EXPECT_GE(c.i2cNacks, 5u);
+  const TimeNs took = rig.driver->lastRecoveryTime() - rig.driver->lastFaultTime();
+  EXPECT_GT(took, 100 * kMs);
+  EXPECT_LT(took, 260 * kMs);
+  std::cout << "[ marker ] 200 ms NACK burst recovered in " << nsToMs(took) << " ms\n";
+}
+
+TEST(Bno055Driver, HungChipGetsAHardResetThroughNReset) {
+  RigOptions o;
+  o.wireReset = true;
+  SimRig rig(o);
+  warmUp(rig);
+  rig.chip->injectNackBurst(3600 * kNsPerSec);  // hangs until nRESET
+  rig.runFor(6 * kNsPerSec);
+  const auto& c = rig.driver->counters();
+  EXPECT_TRUE(rig.driver->streaming()) << driverStateName(rig.driver->state()) << ": " << rig.driver->lastEvent();
+  EXPECT_GE(c.hardResets, 1u);
+  EXPECT_EQ(rig.chip->stats().hardResets, c.hardResets);
+  EXPECT_GE(c.recoveries, 1u);
+  // The pulse on the line: high (released) -> low (asserted) -> high.
+  const auto h = rig.gpioChip->history(testing::kResetLine);
+  ASSERT_GE(h.size(), 3u);
+  EXPECT_TRUE(h[0].physicalHigh);
+  EXPECT_FALSE(h[1].physicalHigh);
+  EXPECT_TRUE(h[2].physicalHigh);
+  EXPECT_GE(h[2].timeNs - h[1].timeNs, kMinResetPulse);
+  EXPECT_GE(h[2].timeNs - h[1].timeNs, 1 * kMs);
+}
+
+TEST(Bno055Driver, WithoutNResetItKeepsTryingUntilTheChipAnswers) {
+  SimRig rig;
+  warmUp(rig);
+  rig.chip->injectNackBurst(4 * kNsPerSec);
+  rig.runFor(3 * kNsPerSec);
+  EXPECT_FALSE(rig.driver->streaming());
+  EXPECT_TRUE(rig.driver->recovering());
+  rig.runFor(6 * kNsPerSec);
+  EXPECT_TRUE(rig.driver->streaming()) << rig.driver->lastEvent();
+  EXPECT_EQ(rig.driver->counters().hardResets, 0u);
+  EXPECT_GE(rig.driver->counters().bootTimeouts, 1u);
+}
+
+TEST(Bno055Driver, CorruptedReadsAreRepeatedAndNeverPublished) {
+  SimRig rig;
+  warmUp(rig);
+  rig.chip->injectCorruptReads(2);
+  auto samples = rig.runFor(100 * kMs);
+  ASSERT_FALSE(samples.empty());
+  EXPECT_EQ(samples.front().readRetries, 2u);
+  EXPECT_EQ(rig.driver->counters().corruptReads, 2u);
+  for (const Sample& s : samples) EXPECT_LT(rig.errorDeg(s), 0.02);
+
+  // More than the retries: that poll is dropped, nothing wrong goes out.
+  rig.chip->injectCorruptReads(5);
+  samples = rig.runFor(200 * kMs);
+  EXPECT_EQ(rig.driver->counters().droppedSamples, 1u);
+  for (const Sample& s : samples) EXPECT_LT(rig.errorDeg(s), 0.02);
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(rig.driver->counters().recoveries, 0u);
+}
+
+TEST(Bno055Driver, SelfResetIsDetectedAndTheChipReconfigured) {
+  SimRig rig;
+  warmUp(rig);
+  const TimeNs t0 = rig.clock.now();
+  rig.chip->injectSelfReset();  // with the 650 ms power-on
+  const auto samples = rig.runFor(2 * kNsPerSec);
+  const auto& c = rig.driver->counters();
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(c.selfResets, 1u);
+  EXPECT_EQ(c.recoveries, 1u);
+  EXPECT_EQ(c.softResets, 1u) << "waiting was enough, no extra reset";
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kUnitSel)), kUnitGyrRps);
+  const TimeNs took = rig.driver->lastRecoveryTime() - rig.driver->lastFaultTime();
+  EXPECT_LT(took, 800 * kMs);
+  // From the first failed read to streaming again; the chip was silent for
+  // its 650 ms power-on before that first failure was even possible to end.
+  std::cout << "[ marker ] self-reset (650 ms power-on): streaming again " << nsToMs(rig.driver->lastRecoveryTime() - t0)
+            << " ms after the reset, " << nsToMs(took) << " ms after the fault was declared\n";
+  for (const Sample& s : samples) EXPECT_LT(rig.errorDeg(s), 0.02);
+}
+
+TEST(Bno055Driver, QuietSelfResetIsCaughtFromOprModeReadBack) {
+  SimRig rig;
+  warmUp(rig);
+  const TimeNs t0 = rig.clock.now();
+  rig.chip->injectSelfReset(/*quiet=*/true);
+  rig.runFor(200 * kMs);
+  const auto& c = rig.driver->counters();
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(c.selfResets, 1u);
+  EXPECT_EQ(c.recoveries, 1u);
+  const TimeNs took = rig.driver->lastRecoveryTime() - rig.driver->lastFaultTime();
+  EXPECT_LT(took, 60 * kMs);
+  std::cout << "[ marker ] quiet self-reset (CONFIG mode at once): streaming again "
+            << nsToMs(rig.driver->lastRecoveryTime() - t0) << " ms after the reset\n";
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kOprMode)), 0x08);
+}
+
+TEST(Bno055Driver, FrozenOutputIsDetectedAndReset) {
+  SimRig rig;
+  warmUp(rig);
+  rig.chip->injectFrozenOutput(10 * kNsPerSec);  // a reset ends it
+  rig.runFor(2 * kNsPerSec);
+  const auto& c = rig.driver->counters();
+  EXPECT_EQ(c.frozenOutputs, 1u);
+  EXPECT_EQ(c.softResets, 2u);
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(c.recoveries, 1u);
+}
+
+TEST(Bno055Driver, PeriodicVerificationRestoresAChangedRegister) {
+  SimRig rig;
+  warmUp(rig);
+  // A glitch puts UNIT_SEL back to its reset value: the gyro now reads in
+  // 1/16 dps, 2 % off the 1/900 rad/s the driver decodes, which no sanity
+  // check can see. Only the periodic verification finds it.
+  rig.chip->pokeRegister(0, addr(Reg::kUnitSel), kUnitSelReset);
+  rig.runFor(1500 * kMs);
+  EXPECT_EQ(rig.driver->counters().configMismatches, 1u);
+  EXPECT_EQ(rig.driver->counters().corruptReads, 0u);
+  EXPECT_EQ(rig.chip->peekRegister(0, addr(Reg::kUnitSel)), kUnitGyrRps);
+  EXPECT_TRUE(rig.driver->streaming());
+}
+
+TEST(Bno055Driver, CalibrationProfileIsSavedAndRestored) {
+  const auto path = tempPath("profile.toml");
+  std::filesystem::remove(path);
+  RigOptions o;
+  o.driver.profilePath = path;
+  TimeNs firstFull = 0;
+  CalibrationProfile saved;
+  {
+    SimRig rig(o);
+    rig.runUntil(6 * kNsPerSec);
+    ASSERT_EQ(rig.driver->counters().profileSaves, 1u);
+    auto p = loadProfile(path);
+    ASSERT_TRUE(p.ok()) << p.error().describe();
+    EXPECT_EQ(*p, rig.chip->trueProfile());
+    saved = *p;
+    EXPECT_TRUE(rig.driver->streaming());
+  }
+  {
+    SimRig rig(o);
+    auto samples = rig.runUntil(1 * kNsPerSec);
+    EXPECT_EQ(rig.driver->counters().profileRestores, 1u);
+    std::array<uint8_t, kProfileBytes> regs{};
+    for (size_t i = 0; i < kProfileBytes; ++i)
+      regs[i] = rig.chip->peekRegister(0, static_cast<uint8_t>(addr(Reg::kAccOffset) + i));
+    EXPECT_EQ(regs, saved.toRegisters());
+    samples = rig.runUntil(6 * kNsPerSec);
+    for (const Sample& s : samples)
+      if (!firstFull && s.data.calibration.full(0x08)) firstFull = s.captureTimeNs - kEpoch;
+  }
+  // A restored profile lets the fusion settle sooner than the 3 s from scratch.
+  EXPECT_GT(firstFull, 0);
+  EXPECT_LT(firstFull, secToNs(0.65 + Scenario::builtIn().spec().imu.calibrationSettleS * 0.75));
+  std::filesystem::remove(path);
+}
+
+TEST(Bno055Driver, ABrokenProfileFileIsIgnoredWithAMessage) {
+  const auto path = tempPath("broken.toml");
+  ASSERT_TRUE(writeFileAtomic(path, "format = 3\n").ok());
+  RigOptions o;
+  o.driver.profilePath = path;
+  SimRig rig(o);
+  EXPECT_FALSE(rig.driver->profile().has_value());
+  EXPECT_NE(rig.driver->lastEvent().find("ignored"), std::string::npos);
+  rig.runUntil(1 * kNsPerSec);
+  EXPECT_TRUE(rig.driver->streaming());
+  std::filesystem::remove(path);
+}
+
+TEST(Bno055Driver, ScenarioFaultsFireAtTheirTimesAndAreSurvived) {
+  auto doc = parseToml(R"(
+[[fault]]
+kind = "imu_nack_burst"
+at_s = 2.0
+duration_s = 0.3
+[[fault]]
+kind = "imu_corrupt_bytes"
+at_s = 3.0
+count = 3
+[[fault]]
+kind = "imu_self_reset"
+at_s = 4.0
+[[fault]]
+kind = "imu_frozen_output"
+at_s = 6.0
+duration_s = 1.0
+)", "<faults>");
+  ASSERT_TRUE(doc.ok());
+  auto sc = Scenario::fromToml(*doc);
+  ASSERT_TRUE(sc.ok()) << sc.error().describe();
+  RigOptions o;
+  o.scenario = *sc;
+  SimRig rig(o);
+  const auto samples = rig.runUntil(9 * kNsPerSec);
+  const auto& c = rig.driver->counters();
+  EXPECT_TRUE(rig.driver->streaming());
+  EXPECT_EQ(c.corruptReads, 3u);
+  EXPECT_EQ(c.selfResets, 1u);
+  EXPECT_EQ(c.frozenOutputs, 1u);
+  EXPECT_EQ(c.recoveries, 3u);  // NACK burst, self-reset, frozen output
+  for (const Sample& s : samples) EXPECT_LT(rig.errorDeg(s), 0.02);
+  EXPECT_GT(samples.size(), 600u);
+}
+
+}  // namespace
+}  // namespace paonav::marker::bno055
