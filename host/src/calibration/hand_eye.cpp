@@ -47,16 +47,40 @@ std::vector<Motion> motionsOf(std::span<const HandEyePair> pairs, double minMoti
   return out;
 }
 
-Result<Mat3> solve(const std::vector<Motion>& ms) {
+Result<Mat3> solve(const std::vector<Motion>& ms, std::span<const HandEyePair> pairs, bool refine, long skip) {
   std::vector<Vec3> a, b;
   for (const Motion& m : ms) {
     a.push_back(m.a);
     b.push_back(m.b);
   }
-  return parkMartinRotation(a, b);
+  PAONAV_ASSIGN_OR_RETURN(const Mat3 X0, parkMartinRotation(a, b));
+  if (!refine) return X0;
+  std::vector<HandEyePair> kept;
+  for (size_t k = 0; k < pairs.size(); ++k)
+    if (static_cast<long>(k) != skip) kept.push_back(pairs[k]);
+  return refineHandEye(kept, X0);
 }
 
 }  // namespace
+
+Mat3 refineHandEye(std::span<const HandEyePair> pairs, const Mat3& X0, Mat3* qCROut, int iterations) {
+  // min over X, Y of sum |R_C_A X - Y R_R_I|_F^2: each half-step is a
+  // Procrustes problem with a closed form.
+  Mat3 X = X0, Y = Mat3::Identity();
+  for (int it = 0; it < iterations; ++it) {
+    Mat3 SY = Mat3::Zero();
+    for (const HandEyePair& p : pairs) SY += p.qCA.toRotationMatrix() * X * p.qRI.toRotationMatrix().transpose();
+    Y = nearestRotation(SY);
+    Mat3 SX = Mat3::Zero();
+    for (const HandEyePair& p : pairs) SX += p.qCA.toRotationMatrix().transpose() * Y * p.qRI.toRotationMatrix();
+    const Mat3 Xn = nearestRotation(SX);
+    const double step = (Xn - X).norm();
+    X = Xn;
+    if (step < 1e-12) break;
+  }
+  if (qCROut) *qCROut = Y;
+  return X;
+}
 
 Result<Mat3> parkMartinRotation(std::span<const Vec3> a, std::span<const Vec3> b) {
   if (a.size() != b.size() || a.size() < 2)
@@ -117,8 +141,9 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
                                              "): add poses rotated about the marker's " +
                                              std::string(1, static_cast<char>('x' + axis)) + " axis");
   }
-  PAONAV_ASSIGN_OR_RETURN(const Mat3 X, parkMartinRotation(av, bv));
-  r.qAI = Quat(X).normalized();
+  PAONAV_ASSIGN_OR_RETURN(const Mat3 X0, parkMartinRotation(av, bv));
+  r.qAIParkMartin = Quat(X0).normalized();
+  r.qAI = options.refine ? Quat(refineHandEye(pairs, X0)).normalized() : r.qAIParkMartin;
 
   double sum2 = 0.0;
   for (const Motion& m : ms) {
@@ -132,6 +157,12 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
   std::vector<Quat> cr;
   for (const HandEyePair& p : pairs) cr.push_back((p.qCA * r.qAI * p.qRI.conjugate()).normalized());
   if (auto avg = averageQuaternions(cr); avg.ok()) r.qCR = avg->mean;
+  double p2 = 0.0;
+  for (const HandEyePair& p : pairs) {
+    const double e = rad2deg(angleBetween(p.qCA * r.qAI, r.qCR * p.qRI));
+    p2 += e * e;
+  }
+  r.poseResidualRmsDeg = std::sqrt(p2 / static_cast<double>(pairs.size()));
 
   if (options.leaveOneOut && pairs.size() >= 4) {
     double s2 = 0.0;
@@ -140,7 +171,7 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
     for (size_t k = 0; k < pairs.size(); ++k) {
       const std::vector<Motion> mk = motionsOf(pairs, minMotion, static_cast<long>(k));
       if (mk.size() < 3) continue;
-      auto Xk = solve(mk);
+      auto Xk = solve(mk, pairs, options.refine, static_cast<long>(k));
       if (!Xk.ok()) continue;
       const double e = rad2deg(angleBetween(Quat(*Xk), r.qAI));
       s2 += e * e;

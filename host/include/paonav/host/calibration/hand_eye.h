@@ -10,6 +10,15 @@
 //   M = sum b a^T,  X = M (M^T M)^(-1/2).
 // The paper's eq. 15 as printed, (M^T M)^(-1/2) M^T, returns X^T with this M
 // (tests/host/hand_eye_test.cpp proves it on synthetic data).
+//
+// Accuracy is set by the size of the calibration motions, not by the
+// solver: a pose error e moves X by about e / |motion| across the motion
+// axis. Measured (tests): 20 poses, marker noise 0.5 deg RMS, IMU 0.05 deg:
+// tilts of 30 deg give ~0.27 deg mean error, tilts to ~55 deg plus spins to
+// +-90 deg about the normal give ~0.14 deg. A joint chordal refinement of X
+// and R_C_R on the absolute pairs (the ML estimate for isotropic noise) was
+// measured to gain nothing over Park-Martin here; it stays available
+// (options.refine) but is off by default.
 
 #include <span>
 #include <vector>
@@ -35,10 +44,12 @@ struct HandEyeOptions {
   // the axes are near-parallel and X is not determined about them.
   double minAxisSpread = 0.05;
   bool leaveOneOut = true;
+  bool refine = false;           // joint (X, R_C_R) chordal refinement after Park-Martin
 };
 
 struct HandEyeResult {
-  Quat qAI = Quat::Identity();   // X = R_A_I
+  Quat qAI = Quat::Identity();   // X = R_A_I (refined when options.refine)
+  Quat qAIParkMartin = Quat::Identity();  // the closed form alone
   Quat qCR = Quat::Identity();   // R_C_R implied by X (chordal mean over the pairs)
   int pairs = 0;
   int motions = 0;               // (i, j) motions used
@@ -46,6 +57,7 @@ struct HandEyeResult {
   double axisSpread = 0.0;       // sqrt(lambda_min / lambda_max), 0..1
   double residualRmsDeg = 0.0;   // angle between dA X and X dB over the motions
   double residualMaxDeg = 0.0;
+  double poseResidualRmsDeg = 0.0;  // angle between R_C_A X and R_C_R R_R_I over the pairs
   double leaveOneOutRmsDeg = -1.0;  // angle between X without pair k and X, RMS over k
   double leaveOneOutMaxDeg = -1.0;
 };
@@ -58,6 +70,8 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
 // The closed forms on the motion vectors (rad), for tests and the study:
 // X = M (M^T M)^(-1/2), the right one ...
 Result<Mat3> parkMartinRotation(std::span<const Vec3> a, std::span<const Vec3> b);
+// Joint chordal refinement of X (and R_C_R) on the absolute pairs from X0.
+Mat3 refineHandEye(std::span<const HandEyePair> pairs, const Mat3& X0, Mat3* qCROut = nullptr, int iterations = 50);
 // ... and the paper's eq. 15 exactly as printed, U V^(-1/2) U^-1 M^T, which is X^T.
 Result<Mat3> paperEq15AsPrinted(std::span<const Vec3> a, std::span<const Vec3> b);
 
