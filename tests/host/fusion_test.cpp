@@ -1,1 +1,219 @@
+// Fusion on synthetic streams from the scenario model: convergence, IMU-only
+// continuation through an occlusion, yaw drift (mekf vs paper), gating, and
+// bad input leaving the state unchanged.
+
 #include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include "paonav/common/scenario.h"
+#include "paonav/host/fusion/orientation_filter.h"
+#include "paonav/host/time/imu_buffer.h"
+
+namespace paonav::host {
+namespace {
+
+struct RunStats {
+  double seenRmsDeg = 0.0;        // while the marker is visible (after 2 s)
+  double occludedMeanDeg = 0.0;   // during the occlusion
+  double occludedEndDeg = 0.0;    // at the end of the occlusion
+  double alignmentErrDeg = 0.0;   // qCR vs truth just before the occlusion
+  double maxSigmaOccludedDeg = 0.0;
+  bool opticalDuringOcclusion = false;
+  double maxTimeSinceOpticalS = 0.0;
+};
+
+Scenario driftScenario(double driftDegPerMin, TimeNs* occStart, TimeNs* occEnd) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.imu.yawDriftDegPerMin = driftDegPerMin;
+  spec.occlusions.clear();  // only ours (the built-in hides reorientation 8 for 3.5 s)
+  Scenario base = Scenario::fromSpec(spec).value();
+  const Phase* p = base.findPhase("reorient-8");
+  *occStart = p->start;
+  *occEnd = p->start + 10 * kNsPerSec;
+  spec.occlusions.push_back({*occStart, *occEnd, 1.0});
+  return Scenario::fromSpec(spec).value();
+}
+
+RunStats run(const Scenario& sc, FusionKind kind, TimeNs occStart, TimeNs occEnd, double markerNoiseDeg = 0.3) {
+  FusionOptions o;
+  o.kind = kind;
+  auto f = makeOrientationFilter(o);
+  EXPECT_TRUE(f->setCalibration(sc.spec().qAI).ok());
+  ImuBuffer imu;
+  std::mt19937 rng(21);
+  std::normal_distribution<double> n(0.0, deg2rad(markerNoiseDeg));
+  const TimeNs t0 = sc.findPhase("attach")->start;
+  const TimeNs tEnd = occEnd + 2 * kNsPerSec;
+  const TimeNs frameDt = kNsPerSec / 30;
+  TimeNs tImu = t0 - 100 * kNsPerMs;
+  RunStats s;
+  double seen2 = 0.0, occSum = 0.0;
+  int seenN = 0, occN = 0;
+  bool measuredAlignment = false;
+  for (TimeNs t = t0; t < tEnd; t += frameDt) {
+    while (tImu <= t + 5 * kNsPerMs) {
+      const ImuReading r = sc.imuReading(tImu);
+      ImuMeasurement m;
+      m.t = r.t;
+      m.qRI = r.qRI;
+      m.angularRateI = r.angularRateI;
+      (void)imu.push(m);  // the reading is quantised to its index: duplicates are expected
+      tImu += 10 * kNsPerMs;
+    }
+    EXPECT_TRUE(f->propagate(t, imu.at(t)).ok());
+    const GroundTruth g = sc.truth(t);
+    const bool visible = g.occludedFraction < 0.5;
+    if (visible) {
+      const Quat z = (g.cameraMarker.q * expQuat(Vec3(n(rng), n(rng), n(rng)))).normalized();
+      EXPECT_TRUE(f->update({t, z, markerNoiseDeg}).ok());
+    }
+    const FilterEstimate e = f->estimate();
+    if (!e.valid) continue;
+    const double err = rad2deg(angleBetween(e.qCA, g.cameraMarker.q));
+    if (t >= occStart && t < occEnd) {
+      occSum += err;
+      ++occN;
+      s.occludedEndDeg = err;
+      s.maxSigmaOccludedDeg = std::max(s.maxSigmaOccludedDeg, e.sigmaDeg);
+      s.opticalDuringOcclusion = e.optical;  // at its end (the first 0.25 s still count as optical)
+      s.maxTimeSinceOpticalS = std::max(s.maxTimeSinceOpticalS, e.timeSinceOpticalS);
+      if (!measuredAlignment) {
+        // True R_C_R = R_C_A R_A_I R_R_I^T with the IMU's own (drifted) R_R_I.
+        const Quat trueCR = g.cameraMarker.q * sc.spec().qAI * sc.imuReading(t).qRI.conjugate();
+        s.alignmentErrDeg = rad2deg(angleBetween(e.qCR, trueCR));
+        measuredAlignment = true;
+      }
+    } else if (t > t0 + 2 * kNsPerSec) {
+      seen2 += err * err;
+      ++seenN;
+    }
+  }
+  s.seenRmsDeg = seenN ? std::sqrt(seen2 / seenN) : -1;
+  s.occludedMeanDeg = occN ? occSum / occN : -1;
+  return s;
+}
+
+TEST(Fusion, MekfBeatsPaperAfterAnOcclusionWithYawDrift) {
+  TimeNs occStart = 0, occEnd = 0;
+  const Scenario sc = driftScenario(3.0, &occStart, &occEnd);
+  const RunStats mekf = run(sc, FusionKind::kMekf, occStart, occEnd);
+  const RunStats paper = run(sc, FusionKind::kPaper, occStart, occEnd);
+  const RunStats imuOnly = run(sc, FusionKind::kImuOnly, occStart, occEnd);
+  const RunStats markerOnly = run(sc, FusionKind::kMarkerOnly, occStart, occEnd);
+  for (const auto& [name, s] : {std::pair{"mekf", mekf}, std::pair{"paper", paper}, std::pair{"imu-only", imuOnly},
+                                std::pair{"marker-only", markerOnly}})
+    std::printf("yaw drift 3 deg/min, 10 s occlusion: %-11s seen RMS %.3f deg, occluded mean %.3f deg, end %.3f deg, "
+                "alignment err %.3f deg\n",
+                name, s.seenRmsDeg, s.occludedMeanDeg, s.occludedEndDeg, s.alignmentErrDeg);
+  EXPECT_LT(mekf.occludedMeanDeg, 0.6 * paper.occludedMeanDeg);
+  EXPECT_LT(mekf.occludedEndDeg, paper.occludedEndDeg);
+  EXPECT_LT(mekf.alignmentErrDeg, 0.5) << "R_C_R tracked while the marker was seen";
+  EXPECT_LT(mekf.seenRmsDeg, 0.4);
+  EXPECT_LT(mekf.seenRmsDeg, markerOnly.seenRmsDeg) << "fusion smooths the marker noise";
+  EXPECT_GT(imuOnly.occludedMeanDeg, mekf.occludedMeanDeg);
+  // IMU-only continuation: valid, not optical, growing time since the fix.
+  EXPECT_FALSE(mekf.opticalDuringOcclusion);
+  EXPECT_GT(mekf.maxTimeSinceOpticalS, 9.5);
+  EXPECT_GT(mekf.maxSigmaOccludedDeg, 0.2) << "the uncertainty grows without the marker";
+}
+
+TEST(Fusion, MekfConvergesFromTheFirstFixAndPaperStaysBoundedWithoutDrift) {
+  TimeNs occStart = 0, occEnd = 0;
+  const Scenario sc = driftScenario(0.0, &occStart, &occEnd);
+  for (FusionKind k : {FusionKind::kMekf, FusionKind::kPaper}) {
+    const RunStats s = run(sc, k, occStart, occEnd);
+    EXPECT_LT(s.seenRmsDeg, 0.5) << fusionKindName(k);
+    EXPECT_LT(s.occludedMeanDeg, 1.0) << fusionKindName(k);
+  }
+}
+
+std::unique_ptr<OrientationFilter> initialised(FusionKind kind, Quat* zOut) {
+  FusionOptions o;
+  o.kind = kind;
+  auto f = makeOrientationFilter(o);
+  EXPECT_TRUE(f->setCalibration(Quat::Identity()).ok());
+  const Quat qRI = expQuat(Vec3(0.1, 0.2, 0.3));
+  const Quat z = expQuat(Vec3(3.0, 0.1, 0.0));
+  EXPECT_TRUE(f->propagate(kNsPerSec, qRI).ok());
+  auto u = f->update({kNsPerSec, z, 0.5});
+  EXPECT_TRUE(u.ok() && u->accepted && u->initialised);
+  *zOut = z;
+  return f;
+}
+
+TEST(Fusion, GatesAnInnovationOutlierAndKeepsTheState) {
+  for (FusionKind k : {FusionKind::kMekf, FusionKind::kPaper, FusionKind::kMarkerOnly}) {
+    Quat z;
+    auto f = initialised(k, &z);
+    ASSERT_TRUE(f->propagate(kNsPerSec + 33 * kNsPerMs, expQuat(Vec3(0.1, 0.2, 0.3))).ok());
+    const FilterEstimate before = f->estimate();
+    auto u = f->update({f->time(), (expQuat(Vec3(0.0, 0.0, deg2rad(40.0))) * z).normalized(), 0.5});
+    ASSERT_TRUE(u.ok());
+    EXPECT_FALSE(u->accepted) << fusionKindName(k);
+    EXPECT_TRUE(u->gated);
+    EXPECT_GT(u->nis, 16.27);
+    const FilterEstimate after = f->estimate();
+    EXPECT_LT(angleBetween(after.qCA, before.qCA), 1e-12) << fusionKindName(k);
+    EXPECT_EQ(after.updatesRejected, before.updatesRejected + 1);
+  }
+}
+
+TEST(Fusion, ReinitialisesAfterPersistentRejections) {
+  Quat z;
+  auto f = initialised(FusionKind::kMekf, &z);
+  const Quat moved = (expQuat(Vec3(0.0, deg2rad(30.0), 0.0)) * z).normalized();
+  TimeNs t = f->time();
+  bool reinit = false;
+  for (int i = 0; i < 20 && !reinit; ++i) {
+    ASSERT_TRUE(f->propagate(t += 33 * kNsPerMs, expQuat(Vec3(0.1, 0.2, 0.3))).ok());
+    auto u = f->update({t, moved, 0.5});
+    ASSERT_TRUE(u.ok());
+    reinit = u->initialised;
+  }
+  EXPECT_TRUE(reinit);
+  EXPECT_LT(rad2deg(angleBetween(f->estimate().qCA, moved)), 1e-6);
+}
+
+TEST(Fusion, BadInputIsAnErrorAndLeavesTheStateAsItWas) {
+  for (FusionKind k : {FusionKind::kMekf, FusionKind::kPaper, FusionKind::kMarkerOnly, FusionKind::kImuOnly}) {
+    Quat z;
+    auto f = initialised(k, &z);
+    const FilterEstimate before = f->estimate();
+    const TimeNs t = f->time();
+    EXPECT_EQ(f->propagate(t - 1, Quat::Identity()).error().code, ErrorCode::kOutOfRange);
+    EXPECT_EQ(f->propagate(t + 10, Quat(0.9, 0.0, 0.0, 0.0)).error().code, ErrorCode::kInvalidArgument);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_EQ(f->propagate(t + 10, Quat(nan, 0, 0, 0)).error().code, ErrorCode::kInvalidArgument);
+    EXPECT_EQ(f->update({t, Quat(nan, 0, 0, 0), 0.5}).error().code, ErrorCode::kInvalidArgument);
+    EXPECT_EQ(f->update({t + 5, z, 0.5}).error().code, ErrorCode::kOutOfRange);
+    EXPECT_EQ(f->setCalibration(Quat(2, 0, 0, 0)).error().code, ErrorCode::kInvalidArgument);
+    const FilterEstimate after = f->estimate();
+    EXPECT_EQ(f->time(), t) << fusionKindName(k);
+    EXPECT_TRUE(after.valid);
+    EXPECT_LT(angleBetween(after.qCA, before.qCA), 1e-15);
+    EXPECT_EQ(after.covariance, before.covariance);
+    EXPECT_EQ(after.updatesAccepted, before.updatesAccepted);
+  }
+}
+
+TEST(Fusion, ImuFiltersNeedTheCalibrationAndMarkerOnlyDoesNot) {
+  FusionOptions o;
+  auto mekf = makeOrientationFilter(o);
+  ASSERT_TRUE(mekf->propagate(0, Quat::Identity()).ok());
+  auto u = mekf->update({0, Quat::Identity(), 0.5});
+  ASSERT_TRUE(u.ok());
+  EXPECT_FALSE(u->accepted);
+  EXPECT_NE(u->reason.find("calibration"), std::string::npos);
+  o.kind = FusionKind::kMarkerOnly;
+  auto mo = makeOrientationFilter(o);
+  ASSERT_TRUE(mo->propagate(0, std::nullopt).ok());
+  EXPECT_TRUE(mo->update({0, Quat::Identity(), 0.5})->accepted);
+  EXPECT_EQ(parseFusionKind("paper").value(), FusionKind::kPaper);
+  EXPECT_EQ(parseFusionKind("marker-only").value(), FusionKind::kMarkerOnly);
+  EXPECT_FALSE(parseFusionKind("ukf").ok());
+}
+
+}  // namespace
+}  // namespace paonav::host

@@ -43,7 +43,7 @@ struct FusionOptions {
   // quaternion's short-term relative accuracy.
   double imuIncrementSigmaDegPerSqrtS = 0.1;
   // Attitude random walk without an IMU (marker-only), deg/sqrt(s).
-  double markerOnlyRandomWalkDegPerSqrtS = 2.0;
+  double markerOnlyRandomWalkDegPerSqrtS = 20.0;  // reorientation moves at up to ~15 deg/s
   // Drift of the alignment R_C_R (IMU yaw drift, pelvis micro-motion), deg/sqrt(s).
   double alignmentRandomWalkDegPerSqrtS = 0.05;
   // Absolute accuracy of the IMU orientation (tilt bias + noise), degrees:
