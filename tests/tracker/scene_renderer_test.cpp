@@ -65,6 +65,8 @@ struct PoseCase {
   bool distorted;
 };
 
+void PrintTo(const PoseCase& c, std::ostream* os) { *os << c.name; }
+
 class RenderedCornersTest : public ::testing::TestWithParam<PoseCase> {};
 
 TEST_P(RenderedCornersTest, DetectedCornersLieWithinAThirdOfAPixelOfTheProjection) {
