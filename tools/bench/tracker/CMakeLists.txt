@@ -1,0 +1,17 @@
+# paonav-bench-tracker: JPEG encoder and scene renderer speed.
+if(TARGET paonav_tracker)
+  set(bench_sources encoder_bench.cpp)
+  if(TARGET paonav_tracker_sim)
+    list(APPEND bench_sources render_bench.cpp)
+  endif()
+  add_executable(paonav-bench-tracker ${bench_sources})
+  target_link_libraries(paonav-bench-tracker PRIVATE paonav::tracker benchmark::benchmark
+                        benchmark::benchmark_main paonav_build_flags)
+  if(TARGET paonav_tracker_sim)
+    target_link_libraries(paonav-bench-tracker PRIVATE paonav::tracker_sim)
+    target_compile_definitions(paonav-bench-tracker PRIVATE PAONAV_TRACKER_SIM=1)
+  else()
+    target_compile_definitions(paonav-bench-tracker PRIVATE PAONAV_TRACKER_SIM=0)
+  endif()
+  set_target_properties(paonav-bench-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools/bench)
+endif()
