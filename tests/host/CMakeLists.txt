@@ -5,7 +5,9 @@ paonav_add_test(NAME host_unit_tests LABEL unit
           registration_tracking_test.cpp detection_test.cpp pipeline_test.cpp
   LIBS paonav::host)
 target_include_directories(host_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-paonav_add_test(NAME host_integration_tests LABEL integration TIMEOUT 120
-  SOURCES pipeline_e2e_test.cpp
-  LIBS paonav::host)
-target_include_directories(host_integration_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The end-to-end run renders frames with the tracker's scene renderer.
+if(TARGET paonav::tracker_sim)
+  paonav_add_test(NAME host_integration_tests LABEL integration TIMEOUT 180
+    SOURCES pipeline_e2e_test.cpp
+    LIBS paonav::host paonav::tracker_sim)
+endif()

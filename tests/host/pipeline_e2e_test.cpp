@@ -1,1 +1,149 @@
+// End to end over the built-in scenario: rendered frames from the tracker's
+// scene renderer and the scenario's IMU stream through the whole Pipeline,
+// as paonavd runs it: calibration (pair collector + Park-Martin) ->
+// APP registration -> tracking reference at t0 -> every reorientation,
+// checked against the scenario's true acetabular angles.
+
 #include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "paonav/common/scenario.h"
+#include "paonav/host/calibration/hand_eye.h"
+#include "paonav/host/calibration/pair_collector.h"
+#include "paonav/host/pipeline.h"
+#include "paonav/host/registration/app_registration.h"
+#include "paonav/host/tracking/tracking_reference.h"
+#include "paonav/tracker/sim/scene_renderer.h"
+
+namespace paonav::host {
+namespace {
+
+TEST(PipelineEndToEnd, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFrames) {
+  const Scenario sc = Scenario::builtIn();
+  auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720);
+  ASSERT_TRUE(renderer.ok()) << renderer.error().describe();
+  PipelineOptions po;
+  po.intrinsics = renderer->intrinsics();
+  po.dictionary = sc.spec().marker.dictionary;
+  po.markerId = sc.spec().marker.id;
+  po.markerSizeM = sc.spec().marker.sizeM;
+  auto pipeline = Pipeline::create(po);
+  ASSERT_TRUE(pipeline.ok()) << pipeline.error().describe();
+  Pipeline& p = **pipeline;
+
+  const Phase* reg = sc.findPhase("registration");
+  const Phase* transfer = sc.findPhase("transfer-registration");
+  const TimeNs t0 = sc.trackingStart();
+  PairCollector collector;
+  std::vector<ImuMeasurement> imuLog;
+  std::optional<Quat> qAI;
+  std::optional<RegistrationResult> registration;
+  std::optional<TrackingReference> reference;
+
+  const TimeNs frameDt = kNsPerSec / 15;
+  TimeNs tImu = 0;
+  uint64_t frameIndex = 0, found = 0, roi = 0, fused = 0, imuOverruled = 0;
+  double worstRi = 0.0, worstRa = 0.0, sumRi = 0.0, sumRa = 0.0;
+  int holds = 0;
+  const auto holdsList = sc.phasesOfKind(PhaseKind::kReorientHold);
+  size_t nextHold = 0;
+
+  for (TimeNs t = 0; t < sc.duration(); t += frameDt, ++frameIndex) {
+    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
+      const ImuReading r = sc.imuReading(tImu);
+      ImuMeasurement m;
+      m.t = r.t;
+      m.qRI = r.qRI;
+      m.angularRateI = r.angularRateI;
+      const int cal = nsToSec(r.t) > sc.spec().imu.calibrationSettleS ? 3 : 1;
+      m.calibSys = m.calibGyro = m.calibAccel = cal;
+      if (p.addImu(m).ok()) imuLog.push_back(m);
+    }
+    const tracker::sim::RenderedFrame rf = renderer->render(t, frameIndex);
+    const FrameInput in{t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}};
+    auto fr = p.addFrame(in);
+    ASSERT_TRUE(fr.ok()) << fr.error().describe();
+    found += fr->found;
+    roi += fr->mode == DetectionMode::kRoi;
+    fused += fr->fused;
+    imuOverruled += fr->choseByImu;
+
+    // 1. Calibration: the collector takes the pairs, solved when the marker leaves.
+    if (!qAI && t < transfer->start && fr->poseValid) {
+      CalibrationObservation o;
+      o.t = t;
+      o.qCA = fr->cameraMarker.q;
+      o.reprojectionErrorPx = fr->reprojectionErrorPx;
+      o.ambiguous = fr->ambiguous;
+      if (fr->imuAvailable) o.qRI = fr->qRIAtFrame;
+      o.imuMotionDeg = p.imuMotionDeg(t, 0.5);
+      ASSERT_TRUE(collector.offer(o).ok());
+    }
+    if (!qAI && t >= transfer->start) {
+      auto he = calibrateHandEye(collector.pairs());
+      ASSERT_TRUE(he.ok()) << he.error().describe() << " (" << collector.pairs().size() << " pairs)";
+      std::printf("calibration: %zu pairs, X error %.3f deg, residual %.3f deg, leave-one-out RMS %.3f deg, spread %.2f\n",
+                  collector.pairs().size(), rad2deg(angleBetween(he->qAI, sc.spec().qAI)), he->residualRmsDeg,
+                  he->leaveOneOutRmsDeg, he->axisSpread);
+      EXPECT_LT(rad2deg(angleBetween(he->qAI, sc.spec().qAI)), 0.6);
+      ASSERT_TRUE(p.setCalibration(he->qAI).ok());
+      qAI = he->qAI;
+    }
+    // 2. Registration at the end of the still registration phase.
+    if (qAI && !registration && t >= reg->end - 200 * kNsPerMs) {
+      std::vector<ImuMeasurement> w;
+      for (const auto& m : imuLog)
+        if (m.t >= reg->end - 2200 * kNsPerMs && m.t <= reg->end - 200 * kNsPerMs) w.push_back(m);
+      auto rr = registerApp(w, qAI);
+      ASSERT_TRUE(rr.ok()) << rr.error().describe();
+      registration = *rr;
+    }
+    // 3. Tracking reference at t0.
+    if (registration && !reference && t >= t0) {
+      const NavEstimate e = p.estimate(t);
+      ASSERT_TRUE(e.valid) << "fusion initialised by the attach phase";
+      EXPECT_TRUE(e.optical);
+      auto ref = TrackingReference::create(registration->qRP, *p.imuAt(t), *qAI, e.qCA,
+                                           {sc.spec().plan.side, sc.spec().plan.nativeRadiographic});
+      ASSERT_TRUE(ref.ok());
+      reference = *ref;
+    }
+    // 4. Every reorientation held: the angles against the truth.
+    if (reference && nextHold < holdsList.size() && t >= holdsList[nextHold]->mid()) {
+      const NavEstimate e = p.estimate(t);
+      const auto ours = reference->angles(e.qCA).value();
+      const auto truth = sc.acetabularOrientation(t);
+      const double dRi = std::abs(ours.radiographic.inclinationDeg - truth.radiographic.inclinationDeg);
+      const double dRa = std::abs(ours.radiographic.anteversionDeg - truth.radiographic.anteversionDeg);
+      worstRi = std::max(worstRi, dRi);
+      worstRa = std::max(worstRa, dRa);
+      sumRi += dRi;
+      sumRa += dRa;
+      ++holds;
+      if (dRi > 1.0 || dRa > 1.0)
+        std::printf("  %s: RI %.2f vs %.2f, RA %.2f vs %.2f, optical %d, sigma %.2f\n", holdsList[nextHold]->name.c_str(),
+                    ours.radiographic.inclinationDeg, truth.radiographic.inclinationDeg,
+                    ours.radiographic.anteversionDeg, truth.radiographic.anteversionDeg, e.optical, e.sigmaDeg);
+      ++nextHold;
+    }
+  }
+  const PipelineCounters c = p.counters();
+  std::printf("e2e: %llu frames, found %llu (roi %llu), fused %llu, IMU overruled IPPE %llu, missed %llu\n",
+              static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(found),
+              static_cast<unsigned long long>(roi), static_cast<unsigned long long>(fused),
+              static_cast<unsigned long long>(imuOverruled), static_cast<unsigned long long>(c.detectionsMissed));
+  std::printf("e2e: %d reorientations, radiographic inclination error mean %.3f / worst %.3f deg, anteversion mean "
+              "%.3f / worst %.3f deg\n",
+              holds, sumRi / std::max(holds, 1), worstRi, sumRa / std::max(holds, 1), worstRa);
+  ASSERT_TRUE(reference.has_value());
+  EXPECT_EQ(holds, static_cast<int>(holdsList.size()));
+  EXPECT_GT(roi, found / 2) << "ROI mode carries the tracking after the first find";
+  EXPECT_LT(worstRi, 1.0);
+  EXPECT_LT(worstRa, 1.0);
+  EXPECT_LT(sumRi / holds, 0.5);
+  EXPECT_LT(sumRa / holds, 0.5);
+}
+
+}  // namespace
+}  // namespace paonav::host
