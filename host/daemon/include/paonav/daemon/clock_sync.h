@@ -1,0 +1,75 @@
+#pragma once
+// Device-to-host clock offsets (DESIGN §3 "Time"). A ClockProber thread per
+// device sends paonav.v1.ClockProbe on the device's control REP socket and
+// feeds the echoes to the host core's min-RTT ClockOffsetEstimator: of the
+// recent probes, the one with the smallest round trip gives the offset, half
+// its round trip the uncertainty. Until the first echo arrives (or when the device has no
+// control socket) a one-way bound from the data stream stands in: the
+// largest (device publish time - host receive time) seen, which is the
+// offset minus the smallest transit time.
+//
+// offset = device clock - host clock, so host time = device time - offset.
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "paonav/common/clock.h"
+#include "paonav/host/time/clock_offset.h"
+
+namespace paonav::daemon {
+
+struct ClockEstimate {
+  bool valid = false;
+  bool fromProbes = false;   // false: one-way bound from the data stream
+  TimeNs offsetNs = 0;       // device - host
+  TimeNs uncertaintyNs = 0;  // half the round trip of the probe used
+  uint64_t probes = 0, timeouts = 0;
+};
+
+// Thread-safe: the prober thread adds probes, the loop reads estimates.
+class ClockSync {
+ public:
+  ClockSync() = default;
+  // t1 host send, t2 device receive, t3 device send, t4 host receive (ns).
+  // A different device session than the previous probes resets the window.
+  void addProbe(TimeNs t1, TimeNs t2, TimeNs t3, TimeNs t4, uint64_t sessionId);
+  void addTimeout();
+  // One-way observation from a data message: device publish time, host receive time.
+  void observeOneWay(TimeNs devicePublish, TimeNs hostReceive);
+  // The device restarted: its clock and session are new.
+  void reset();
+  ClockEstimate estimate() const;
+  TimeNs toHost(TimeNs deviceTime) const;
+
+ private:
+  mutable std::mutex mutex_;
+  host::ClockOffsetEstimator estimator_;
+  bool haveOneWay_ = false;
+  TimeNs oneWay_ = 0;
+  uint64_t probeCount_ = 0, timeoutCount_ = 0;
+};
+
+// Probes one device's control socket every periodMs on its own thread (a
+// REQ round trip must never stall the processing loop). Stops and joins on
+// destruction.
+class ClockProber {
+ public:
+  ClockProber(std::string endpoint, ClockSync* sync, double periodMs, double timeoutMs);
+  ~ClockProber();
+  ClockProber(const ClockProber&) = delete;
+  ClockProber& operator=(const ClockProber&) = delete;
+
+ private:
+  void run();
+  std::string endpoint_;
+  ClockSync* sync_;
+  double periodMs_, timeoutMs_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace paonav::daemon

@@ -1,0 +1,83 @@
+#pragma once
+// paonavd's configuration: every option with its default in code, read from
+// TOML (deploy/config/paonavd.toml lists them all) and validated at start,
+// each error naming file and key. Command-line flags override the file.
+
+#include <filesystem>
+#include <string>
+
+#include "paonav/common/acetabular.h"
+#include "paonav/common/config.h"
+#include "paonav/common/result.h"
+
+namespace paonav::daemon {
+
+struct DeviceEndpoints {
+  std::string data;     // PUB of the device (frames, or imu/health/command)
+  std::string control;  // REP of the device: clock probes
+};
+
+struct DaemonConfig {
+  // [tracker] / [marker]
+  DeviceEndpoints tracker{"tcp://localhost:5550", "tcp://localhost:5552"};
+  DeviceEndpoints marker{"tcp://localhost:5551", "tcp://localhost:5553"};
+  // [publish]
+  std::string navEndpoint = "tcp://*:5560";
+  std::string commandEndpoint = "tcp://*:5561";
+  std::string deviceId = "paonavd";
+  // [state]
+  std::filesystem::path stateDir = "/var/lib/paonav";
+  // [camera]
+  std::filesystem::path intrinsicsFile;  // OpenCV YAML; required
+  // Frames of another size than the file's: "scale" (same aspect ratio) or "refuse".
+  std::string sizeMismatch = "scale";
+  // [marker_spec]
+  std::string dictionary = "DICT_4X4_50";
+  int markerId = 7;
+  double markerSizeM = 0.035;
+  // [fusion]
+  std::string fusion = "mekf";
+  double maxReprojectionErrorPx = 2.0;
+  double minIppeRatio = 1.5;
+  double gateChi2 = 16.27;
+  double opticalTimeoutS = 0.25;
+  double roiMarginPx = 40.0;
+  // [input]
+  double staleTimeoutMs = 150.0;   // no message from a device for this long = STALE
+  double maxFrameAgeMs = 250.0;    // older frames are dropped (counted), never processed
+  size_t maxFrameBytes = 8u << 20; // larger device messages are dropped (counted)
+  size_t maxImuBytes = 4096;
+  double clockProbePeriodMs = 250.0;
+  double clockProbeTimeoutMs = 100.0;
+  // [calibration] (pair policy and solver limits, see host/calibration/)
+  int calibrationPairsWanted = 10;
+  double calibrationAxisSpreadWanted = 0.3;   // sqrt(lambda_min / lambda_max) of the pair motions
+  double calibrationStillWindowS = 0.5;
+  double calibrationMaxMarkerMotionDeg = 0.5;
+  double calibrationMaxImuMotionDeg = 0.5;
+  double calibrationMaxReprojectionErrorPx = 1.5;
+  double calibrationMinSeparationDeg = 10.0;  // a new pair must differ this much from every other
+  double calibrationMinMotionDeg = 3.0;       // smaller (i, j) motions carry no axis information
+  double calibrationMaxResidualDeg = 2.0;     // worse solutions are refused (FAILED)
+  // [registration]
+  double registrationWindowS = 1.5;
+  double registrationMaxMotionDeg = 0.5;
+  int registrationMinCalibGyro = 3;           // BNO055 CALIB_STAT during the window
+  int registrationMinCalibAccel = 1;
+  // [plan]
+  Side side = Side::kRight;
+  double nativeInclinationDeg = 52.0;
+  double nativeAnteversionDeg = 12.0;
+  bool planFromConfig = true;  // false: `track` must give side and native angles
+  // [track]
+  double trackMaxOpticalAgeS = 0.25;  // t0 needs an optical fix this recent
+  // [nav]
+  double navRateHz = 100.0;  // timer rate while the IMU is silent (IMU samples drive it otherwise)
+  double healthPeriodS = 1.0;
+};
+
+// Reads a TOML document into a config, starting from the defaults above.
+Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc);
+Result<DaemonConfig> loadDaemonConfig(const std::filesystem::path& path);
+
+}  // namespace paonav::daemon

@@ -1,0 +1,106 @@
+#pragma once
+// paonavd's runtime: the sockets, the processing loop and the wiring between
+// the devices, the Workflow (state machine + host core) and the clients.
+//
+// One thread runs the loop (the workflow and the pipeline are single-
+// threaded); two ClockProber threads measure the device clock offsets. Per
+// iteration: drain the marker (IMU, health, button commands) and publish one
+// NavState per IMU sample at that sample's time; drain the tracker to its
+// newest frame (older ones are dropped and counted, never queued), drop it
+// too if older than input.max_frame_age_ms, decode (TurboJPEG) and process
+// it; answer commands; when the IMU is silent publish on a timer so STALE is
+// visible; health once a second; systemd watchdog.
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "paonav/common/clock.h"
+#include "paonav/common/proto_util.h"
+#include "paonav/common/result.h"
+#include "paonav/common/transport.h"
+#include "paonav/daemon/clock_sync.h"
+#include "paonav/daemon/config.h"
+#include "paonav/daemon/device_link.h"
+#include "paonav/daemon/jpeg_decoder.h"
+#include "paonav/daemon/systemd_notify.h"
+#include "paonav/daemon/workflow.h"
+#include "paonav/host/pipeline.h"
+
+namespace paonav::daemon {
+
+using PipelineFactory = std::function<Result<std::unique_ptr<host::Pipeline>>(const host::PipelineOptions&)>;
+
+struct DaemonCounters {
+  uint64_t framesReceived = 0;
+  uint64_t framesSuperseded = 0;  // a newer frame was already waiting
+  uint64_t framesStale = 0;       // older than max_frame_age_ms when taken
+  uint64_t framesRejected = 0;    // malformed, oversized, undecodable, wrong size
+  uint64_t framesProcessed = 0;
+  uint64_t imuReceived = 0, imuRejected = 0;
+  uint64_t commands = 0, commandsMalformed = 0, buttonCommands = 0;
+  uint64_t navPublished = 0, healthPublished = 0;
+  uint64_t pipelineRebuilds = 0;
+};
+
+class Daemon {
+ public:
+  // Loads the intrinsics, creates the pipeline (factory: host::Pipeline::create
+  // unless given), restores the state directory, binds and connects the sockets.
+  static Result<std::unique_ptr<Daemon>> create(DaemonConfig config, PipelineFactory factory = {},
+                                                const Clock& clock = MonotonicClock::instance());
+  ~Daemon();
+
+  // Runs until *stop becomes true (or stopRequested()). Tells systemd READY=1 first.
+  Status run(const std::atomic<bool>* stop = nullptr);
+
+  const std::string& navEndpoint() const { return nav_->endpoint(); }
+  const std::string& commandEndpoint() const { return commands_->endpoint(); }
+  const DaemonCounters& counters() const { return counters_; }
+  const std::vector<std::string>& restoreNotes() const { return restoreNotes_; }
+
+ private:
+  Daemon(DaemonConfig config, PipelineFactory factory, const Clock& clock);
+  Status init();
+  void drainMarker(TimeNs now);
+  void drainTracker(TimeNs now);
+  void processFrame(const Message& m, TimeNs now);
+  void serveCommands();
+  void onImuMessage(const std::string& payload, TimeNs now);
+  void publishNav(TimeNs t, TimeNs now);
+  void publishHealth(TimeNs now);
+  InputCondition inputCondition(TimeNs now) const;
+  Status rebuildPipeline(int width, int height);
+
+  DaemonConfig config_;
+  PipelineFactory factory_;
+  const Clock& clock_;
+  CameraIntrinsics calibrated_;
+  host::PipelineOptions pipelineOptions_;
+  std::unique_ptr<host::Pipeline> pipeline_;
+  std::unique_ptr<Workflow> workflow_;
+  std::optional<Publisher> nav_;
+  std::optional<Replier> commands_;
+  std::optional<Subscriber> trackerSub_, markerSub_;
+  DeviceLink trackerLink_{"tracker"}, markerLink_{"marker"};
+  ClockSync trackerClock_, markerClock_;
+  std::unique_ptr<ClockProber> trackerProber_, markerProber_;
+  JpegDecoder jpeg_;
+  GrayImage image_;
+  SystemdNotifier systemd_;
+  DaemonCounters counters_;
+  std::vector<std::string> restoreNotes_;
+  uint64_t sessionId_ = 0;
+  HeaderStamper navStamper_, healthStamper_;
+  TimeNs started_ = 0, lastNavPublish_ = -1, lastHealth_ = -1;
+  TimeNs lastFrameHost_ = -1, lastImuHost_ = -1;
+  TimeNs lastImuReceived_ = -1;  // host receive time of the last accepted IMU sample
+  std::string lastDetectionMode_;
+  double lastFrameProcessingMs_ = 0.0;
+  double navRateHz_ = 0.0;  // nav states per second over the last health period
+  uint32_t lastImuSysError_ = 0;
+  std::string lastRefusedSize_;
+};
+
+}  // namespace paonav::daemon

@@ -1,0 +1,114 @@
+#pragma once
+// The surgical workflow of paonavd as a state machine (issue 6):
+//   NOT_CALIBRATED --calibrate--> NOT_REGISTERED --register--> READY --track--> TRACKING
+// each step a paonav.v1.Command answered by a CommandReply that says what
+// happened or why it was refused (PRECONDITION_FAILED, BUSY, INVALID_ARGUMENT
+// naming the field, FAILED). It owns the host core Pipeline and feeds it;
+// it knows no sockets and no clocks: every call carries its host time, so
+// tests drive it with scripted inputs.
+//
+// Math (DESIGN §3): registration R_R_P = R_R_I(reg) R_A_I^T over a still
+// window; at t0 R_A_P = (R_R_I(t0) R_A_I^T)^T R_R_P and R_C_P = R_C_A(t0) R_A_P;
+// at t  Delta R_P = R_C_P^T R_C_A(t) R_C_A(t0)^T R_C_P, n(t) = Delta R_P n(t0).
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "paonav/common/acetabular.h"
+#include "paonav/daemon/calibration_session.h"
+#include "paonav/daemon/state_store.h"
+#include "paonav/host/pipeline.h"
+#include "paonav/host/registration/app_registration.h"
+#include "paonav/host/tracking/tracking_reference.h"
+#include "paonav/v1/command.pb.h"
+#include "paonav/v1/nav.pb.h"
+#include "paonav/v1/state.pb.h"
+
+namespace paonav::daemon {
+
+struct WorkflowOptions {
+  std::string markerId = "7";
+  CalibrationPolicy calibration;
+  double registrationWindowS = 1.5;    // default still window
+  host::RegistrationOptions registration;  // motion and IMU-calibration limits (window set per command)
+  host::HipPlan plan;                  // default hip side and native orientation
+  bool planFromConfig = true;
+  double trackMaxOpticalAgeS = 0.25;
+  double imuHistoryS = 12.0;  // IMU samples kept for the registration window
+  std::string version = "0";
+};
+
+// What the daemon knows about its inputs when it asks for the nav state.
+struct InputCondition {
+  bool stale = false;
+  bool fault = false;
+  std::string reason;  // names the device: "marker silent for 212 ms"
+};
+
+class Workflow {
+ public:
+  // The pipeline must outlive the workflow (the daemon may replace it with
+  // replacePipeline when the frame size changes).
+  Workflow(WorkflowOptions options, host::Pipeline* pipeline, StateStore store);
+
+  // Loads calibration, registration and the t0 reference from the state
+  // directory. Returns what was restored and any file that was ignored, one
+  // line each, for the log.
+  std::vector<std::string> restore();
+
+  // Inputs, on the host clock.
+  Status onImu(const host::ImuMeasurement& m);
+  Result<host::FrameResult> onFrame(const host::FrameInput& frame);
+  void replacePipeline(host::Pipeline* pipeline);  // re-applies the calibration
+
+  // One command (from the CLI, or the marker's button). `source` is for the log.
+  v1::CommandReply handle(const v1::Command& command, const InputCondition& input = {});
+
+  // The navigation state at host time t (fills mode, live, angles, quality;
+  // the daemon adds header, latency and links).
+  v1::NavState navState(TimeNs t, const InputCondition& input) const;
+  v1::StatusReply status(TimeNs t, const InputCondition& input) const;
+
+  bool calibrated() const { return calibration_.has_value(); }
+  bool registered() const { return registration_.has_value(); }
+  bool tracking() const { return tracking_.has_value(); }
+  bool calibrating() const { return session_.collecting(); }
+  // Latest IMU time seen (host clock), < 0 before the first.
+  TimeNs latestImuTime() const { return imu_.empty() ? -1 : imu_.back().t; }
+  const std::string& markerId() const { return options_.markerId; }
+  // One line for systemd's STATUS=.
+  std::string summary() const;
+
+ private:
+  v1::CommandReply calibrate(const v1::CalibrateCommand& c);
+  v1::CommandReply registerApp(const v1::RegisterCommand& c);
+  v1::CommandReply track(const v1::TrackCommand& c);
+  v1::CommandReply reset(const v1::ResetCommand& c);
+  v1::CommandReply setTarget(const v1::SetTargetCommand& c);
+  void fillProgress(v1::CalibrationProgress* out) const;
+  v1::TrackingStarted trackingStarted() const;
+  void saveTracking();
+  v1::NavMode baseMode(const host::NavEstimate& est) const;
+
+  WorkflowOptions options_;
+  host::Pipeline* pipeline_;
+  StateStore store_;
+  CalibrationSession session_;
+  std::deque<host::ImuMeasurement> imu_;
+  std::optional<v1::CalibrationRecord> calibration_;
+  std::optional<Quat> qAI_;
+  std::optional<v1::RegistrationRecord> registration_;
+  std::optional<Quat> qRP_;
+  std::optional<v1::TrackingReferenceRecord> tracking_;
+  std::optional<host::TrackingReference> reference_;
+  AcetabularOrientation referenceAngles_;
+  bool trackingResumed_ = false;
+  int64_t t0HostNs_ = 0;
+  bool hasTarget_ = false;
+  AnglePair target_;
+};
+
+}  // namespace paonav::daemon

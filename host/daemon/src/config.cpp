@@ -1,0 +1,75 @@
+#include "paonav/daemon/config.h"
+
+namespace paonav::daemon {
+
+Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc) {
+  DaemonConfig c;
+  ConfigReader r(doc);
+  c.tracker.data = r.string("tracker.endpoint", c.tracker.data);
+  c.tracker.control = r.string("tracker.control", c.tracker.control);
+  c.marker.data = r.string("marker.endpoint", c.marker.data);
+  c.marker.control = r.string("marker.control", c.marker.control);
+
+  c.navEndpoint = r.string("publish.nav", c.navEndpoint);
+  c.commandEndpoint = r.string("publish.command", c.commandEndpoint);
+  c.deviceId = r.string("publish.device_id", c.deviceId);
+
+  c.stateDir = r.string("state.dir", c.stateDir.string());
+
+  c.intrinsicsFile = r.string("camera.intrinsics", "");
+  c.sizeMismatch = r.string("camera.size_mismatch", c.sizeMismatch, {"scale", "refuse"});
+
+  c.dictionary = r.string("marker_spec.dictionary", c.dictionary);
+  c.markerId = static_cast<int>(r.integer("marker_spec.id", c.markerId, {0, 1023}));
+  c.markerSizeM = r.number("marker_spec.size_m", c.markerSizeM, {0.001, 1.0});
+
+  c.fusion = r.string("fusion.filter", c.fusion, {"mekf", "paper", "marker-only", "imu-only"});
+  c.maxReprojectionErrorPx = r.number("fusion.max_reprojection_error_px", c.maxReprojectionErrorPx, {0.01, 100});
+  c.minIppeRatio = r.number("fusion.min_ippe_ratio", c.minIppeRatio, {1.0, 1000});
+  c.gateChi2 = r.number("fusion.gate_chi2", c.gateChi2, {0.1, 1e6});
+  c.opticalTimeoutS = r.number("fusion.optical_timeout_s", c.opticalTimeoutS, {0.01, 10});
+  c.roiMarginPx = r.number("fusion.roi_margin_px", c.roiMarginPx, {0, 1000});
+
+  c.staleTimeoutMs = r.number("input.stale_timeout_ms", c.staleTimeoutMs, {10, 10000});
+  c.maxFrameAgeMs = r.number("input.max_frame_age_ms", c.maxFrameAgeMs, {1, 10000});
+  c.maxFrameBytes = static_cast<size_t>(r.integer("input.max_frame_bytes", static_cast<int64_t>(c.maxFrameBytes), {1024, 64 << 20}));
+  c.maxImuBytes = static_cast<size_t>(r.integer("input.max_imu_bytes", static_cast<int64_t>(c.maxImuBytes), {64, 1 << 20}));
+  c.clockProbePeriodMs = r.number("input.clock_probe_period_ms", c.clockProbePeriodMs, {10, 60000});
+  c.clockProbeTimeoutMs = r.number("input.clock_probe_timeout_ms", c.clockProbeTimeoutMs, {1, 10000});
+
+  c.calibrationPairsWanted = static_cast<int>(r.integer("calibration.pairs", c.calibrationPairsWanted, {4, 200}));
+  c.calibrationAxisSpreadWanted = r.number("calibration.axis_spread", c.calibrationAxisSpreadWanted, {0.0, 1.0});
+  c.calibrationStillWindowS = r.number("calibration.still_window_s", c.calibrationStillWindowS, {0.05, 5});
+  c.calibrationMaxMarkerMotionDeg = r.number("calibration.max_marker_motion_deg", c.calibrationMaxMarkerMotionDeg, {0.01, 10});
+  c.calibrationMaxImuMotionDeg = r.number("calibration.max_imu_motion_deg", c.calibrationMaxImuMotionDeg, {0.01, 10});
+  c.calibrationMaxReprojectionErrorPx = r.number("calibration.max_reprojection_error_px", c.calibrationMaxReprojectionErrorPx, {0.01, 100});
+  c.calibrationMinSeparationDeg = r.number("calibration.min_separation_deg", c.calibrationMinSeparationDeg, {0.5, 90});
+  c.calibrationMinMotionDeg = r.number("calibration.min_motion_deg", c.calibrationMinMotionDeg, {0.1, 90});
+  c.calibrationMaxResidualDeg = r.number("calibration.max_residual_deg", c.calibrationMaxResidualDeg, {0.01, 45});
+
+  c.registrationWindowS = r.number("registration.window_s", c.registrationWindowS, {0.2, 10});
+  c.registrationMaxMotionDeg = r.number("registration.max_motion_deg", c.registrationMaxMotionDeg, {0.01, 20});
+  c.registrationMinCalibGyro = static_cast<int>(r.integer("registration.min_calib_gyro", c.registrationMinCalibGyro, {0, 3}));
+  c.registrationMinCalibAccel = static_cast<int>(r.integer("registration.min_calib_accel", c.registrationMinCalibAccel, {0, 3}));
+
+  const std::string side = r.string("plan.side", sideName(c.side), {"left", "right"});
+  c.side = side == "left" ? Side::kLeft : Side::kRight;
+  c.nativeInclinationDeg = r.number("plan.native_inclination_deg", c.nativeInclinationDeg, {0, 90});
+  c.nativeAnteversionDeg = r.number("plan.native_anteversion_deg", c.nativeAnteversionDeg, {-60, 60});
+  c.planFromConfig = r.boolean("plan.use_as_default", c.planFromConfig);
+
+  c.trackMaxOpticalAgeS = r.number("track.max_optical_age_s", c.trackMaxOpticalAgeS, {0.01, 10});
+
+  c.navRateHz = r.number("nav.rate_hz", c.navRateHz, {1, 1000});
+  c.healthPeriodS = r.number("nav.health_period_s", c.healthPeriodS, {0.1, 60});
+
+  PAONAV_TRY(r.finish());
+  return c;
+}
+
+Result<DaemonConfig> loadDaemonConfig(const std::filesystem::path& path) {
+  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadToml(path));
+  return readDaemonConfig(doc);
+}
+
+}  // namespace paonav::daemon

@@ -1,0 +1,66 @@
+#include "paonav/daemon/intrinsics_file.h"
+
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <string>
+
+namespace paonav::daemon {
+
+Result<CameraIntrinsics> loadIntrinsicsFile(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  if (name.empty()) return Error(ErrorCode::kInvalidArgument, "no camera intrinsics file configured (camera.intrinsics)");
+  if (!std::filesystem::exists(path)) return Error(ErrorCode::kNotFound, name + ": no such intrinsics file");
+  try {
+    cv::FileStorage fs(name, cv::FileStorage::READ);
+    if (!fs.isOpened()) return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML/XML file");
+    cv::Mat k, d;
+    fs["camera_matrix"] >> k;
+    fs["distortion_coefficients"] >> d;
+    int width = 0, height = 0;
+    fs["image_width"] >> width;
+    fs["image_height"] >> height;
+    if (k.empty() || k.rows != 3 || k.cols != 3)
+      return Error(ErrorCode::kCorrupt, name + ": camera_matrix missing or not 3x3");
+    if (width <= 0 || height <= 0)
+      return Error(ErrorCode::kCorrupt, name + ": image_width/image_height missing or not positive");
+    k.convertTo(k, CV_64F);
+    CameraIntrinsics in;
+    in.width = width;
+    in.height = height;
+    in.fx = k.at<double>(0, 0);
+    in.fy = k.at<double>(1, 1);
+    in.cx = k.at<double>(0, 2);
+    in.cy = k.at<double>(1, 2);
+    if (!d.empty()) {
+      d.convertTo(d, CV_64F);
+      d = d.reshape(1, 1);
+      if (d.cols < 4) return Error(ErrorCode::kCorrupt, name + ": distortion_coefficients needs at least 4 values");
+      for (int i = 0; i < 5 && i < d.cols; ++i) in.dist[static_cast<size_t>(i)] = d.at<double>(0, i);
+      for (int i = 5; i < d.cols; ++i)
+        if (d.at<double>(0, i) != 0.0)
+          return Error(ErrorCode::kUnsupported, name + ": only the 5-coefficient distortion model is supported");
+    }
+    if (!(in.fx > 0 && in.fy > 0 && std::isfinite(in.cx) && std::isfinite(in.cy)))
+      return Error(ErrorCode::kCorrupt, name + ": camera_matrix has non-positive focal lengths");
+    return in;
+  } catch (const cv::Exception& e) {
+    return Error(ErrorCode::kCorrupt, name + ": " + e.what());
+  }
+}
+
+Result<CameraIntrinsics> fitIntrinsics(const CameraIntrinsics& calibrated, int width, int height,
+                                       bool allowScale) {
+  if (width <= 0 || height <= 0) return Error(ErrorCode::kInvalidArgument, "frame size is not positive");
+  if (width == calibrated.width && height == calibrated.height) return calibrated;
+  const std::string sizes = std::to_string(width) + "x" + std::to_string(height) + " frames, intrinsics calibrated at " +
+                            std::to_string(calibrated.width) + "x" + std::to_string(calibrated.height);
+  if (!allowScale) return Error(ErrorCode::kInvalidArgument, sizes + " (camera.size_mismatch = \"refuse\")");
+  const double a = static_cast<double>(width) / height;
+  const double b = static_cast<double>(calibrated.width) / calibrated.height;
+  if (std::abs(a / b - 1.0) > 0.01)
+    return Error(ErrorCode::kInvalidArgument, sizes + ": aspect ratios differ, scaling would be wrong");
+  return calibrated.scaled(width, height);
+}
+
+}  // namespace paonav::daemon

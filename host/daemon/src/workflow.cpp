@@ -1,0 +1,525 @@
+#include "paonav/daemon/workflow.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "paonav/common/log.h"
+#include "paonav/common/proto_util.h"
+
+namespace paonav::daemon {
+namespace {
+
+v1::CommandReply reply(v1::ReplyCode code, std::string message, std::string argument = {}) {
+  v1::CommandReply r;
+  r.set_code(code);
+  r.set_message(std::move(message));
+  r.set_argument(std::move(argument));
+  return r;
+}
+v1::CommandReply invalid(std::string argument, std::string message) {
+  return reply(v1::REPLY_CODE_INVALID_ARGUMENT, std::move(message), std::move(argument));
+}
+v1::CommandReply precondition(std::string message) { return reply(v1::REPLY_CODE_PRECONDITION_FAILED, std::move(message)); }
+
+v1::HipSide toProtoSide(Side s) { return s == Side::kLeft ? v1::HIP_SIDE_LEFT : v1::HIP_SIDE_RIGHT; }
+Side fromProtoSide(v1::HipSide s) { return s == v1::HIP_SIDE_LEFT ? Side::kLeft : Side::kRight; }
+
+void fillAngles(const AnglePair& p, v1::AcetabularAngles* out) {
+  out->set_inclination_deg(p.inclinationDeg);
+  out->set_anteversion_deg(p.anteversionDeg);
+}
+void fillSet(const AcetabularOrientation& o, v1::OrientationSet* out) {
+  fillAngles(o.radiographic, out->mutable_radiographic());
+  fillAngles(o.operative, out->mutable_operative());
+  fillAngles(o.anatomic, out->mutable_anatomic());
+}
+
+bool validInclination(double v) { return std::isfinite(v) && v >= 0.0 && v <= 90.0; }
+bool validAnteversion(double v) { return std::isfinite(v) && v >= -60.0 && v <= 60.0; }
+
+}  // namespace
+
+Workflow::Workflow(WorkflowOptions options, host::Pipeline* pipeline, StateStore store)
+    : options_(std::move(options)), pipeline_(pipeline), store_(std::move(store)), session_(options_.calibration) {}
+
+std::vector<std::string> Workflow::restore() {
+  std::vector<std::string> notes;
+  auto cal = store_.loadCalibration(options_.markerId);
+  if (!cal.problem.empty()) notes.push_back(cal.problem);
+  if (cal.record) {
+    const Quat q = *fromProto(cal.record->result().q_a_i());
+    if (auto st = pipeline_->setCalibration(q); st.ok()) {
+      calibration_ = *cal.record;
+      qAI_ = q;
+      notes.push_back("calibration of marker " + options_.markerId + " restored (residual " +
+                      std::to_string(cal.record->result().residual_deg()) + " deg)");
+    } else {
+      notes.push_back(store_.calibrationPath(options_.markerId).string() + ": refused by the pipeline: " + st.error().describe());
+    }
+  }
+  auto reg = store_.loadRegistration();
+  if (!reg.problem.empty()) notes.push_back(reg.problem);
+  if (reg.record) {
+    if (reg.record->marker_id() != options_.markerId) {
+      notes.push_back(store_.registrationPath().string() + ": made with marker " + reg.record->marker_id() + ", ignored");
+    } else if (!calibration_) {
+      notes.push_back(store_.registrationPath().string() + ": no calibration for marker " + options_.markerId + ", ignored");
+    } else {
+      registration_ = *reg.record;
+      qRP_ = *fromProto(reg.record->result().q_r_p());
+      notes.push_back("APP registration restored");
+    }
+  }
+  auto trk = store_.loadTracking();
+  if (!trk.problem.empty()) notes.push_back(trk.problem);
+  if (trk.record) {
+    const auto& r = *trk.record;
+    auto ref = host::TrackingReference::fromRecord(r);
+    if (r.marker_id() != options_.markerId) {
+      notes.push_back(store_.trackingPath().string() + ": made with marker " + r.marker_id() + ", ignored");
+    } else if (!calibration_) {
+      notes.push_back(store_.trackingPath().string() + ": no calibration for marker " + options_.markerId + ", ignored");
+    } else if (!ref.ok()) {
+      notes.push_back(store_.trackingPath().string() + ": invalid, ignored (" + ref.error().message + ")");
+    } else {
+      tracking_ = r;
+      reference_ = *ref;
+      referenceAngles_ = orientationFromAxis(ref->plan().side, ref->nativeAxisP()).valueOr({});
+      trackingResumed_ = true;
+      hasTarget_ = r.has_target();
+      if (hasTarget_) target_ = {r.target_radiographic().inclination_deg(), r.target_radiographic().anteversion_deg()};
+      std::ostringstream m;
+      m.precision(4);
+      m << "tracking resumed with the saved t0 reference (" << sideName(ref->plan().side) << " hip, native RI "
+        << ref->plan().nativeRadiographic.inclinationDeg << " RA " << ref->plan().nativeRadiographic.anteversionDeg << ")";
+      notes.push_back(m.str());
+    }
+  }
+  return notes;
+}
+
+void Workflow::replacePipeline(host::Pipeline* pipeline) {
+  pipeline_ = pipeline;
+  if (qAI_) (void)pipeline_->setCalibration(*qAI_);
+}
+
+Status Workflow::onImu(const host::ImuMeasurement& m) {
+  PAONAV_TRY(pipeline_->addImu(m));
+  imu_.push_back(m);
+  const TimeNs keep = secToNs(options_.imuHistoryS);
+  while (!imu_.empty() && imu_.front().t < m.t - keep) imu_.pop_front();
+  return okStatus();
+}
+
+Result<host::FrameResult> Workflow::onFrame(const host::FrameInput& frame) {
+  PAONAV_ASSIGN_OR_RETURN(host::FrameResult r, pipeline_->addFrame(frame));
+  if (session_.collecting()) {
+    host::CalibrationObservation obs;
+    obs.t = r.t;
+    obs.qCA = r.cameraMarker.q;
+    obs.reprojectionErrorPx = r.reprojectionErrorPx;
+    obs.ambiguous = r.ambiguous;
+    if (r.imuAvailable) obs.qRI = r.qRIAtFrame;
+    else obs.qRI = pipeline_->imuAt(r.t);
+    obs.imuMotionDeg = pipeline_->imuMotionDeg(r.t, options_.calibration.collector.stillWindowS);
+    if (session_.onFrame(obs, r.found && r.poseValid)) {
+      PAONAV_LOG(kInfo, "calibration") << "pair " << session_.pairs() << " taken (axis spread "
+                                       << session_.progress().axisSpread << ")";
+    }
+  }
+  return r;
+}
+
+v1::CommandReply Workflow::handle(const v1::Command& command, const InputCondition& input) {
+  v1::CommandReply r;
+  switch (command.kind_case()) {
+    case v1::Command::kCalibrate: r = calibrate(command.calibrate()); break;
+    case v1::Command::kRegisterApp: r = registerApp(command.register_app()); break;
+    case v1::Command::kTrack: r = track(command.track()); break;
+    case v1::Command::kReset: r = reset(command.reset()); break;
+    case v1::Command::kSetTarget: r = setTarget(command.set_target()); break;
+    case v1::Command::kStatus: {
+      r = reply(v1::REPLY_CODE_OK, summary());
+      *r.mutable_status() = status(latestImuTime(), input);
+      break;
+    }
+    case v1::Command::KIND_NOT_SET: r = invalid("kind", "the command names no step (calibrate, register_app, track, reset, status, set_target)"); break;
+  }
+  r.set_request_id(command.request_id());
+  return r;
+}
+
+v1::CommandReply Workflow::calibrate(const v1::CalibrateCommand& c) {
+  switch (c.action()) {
+    case v1::CALIBRATION_ACTION_START: {
+      if (tracking_) return precondition("tracking is running: reset tracking before recalibrating");
+      session_.start();
+      auto r = reply(v1::REPLY_CODE_OK, "collecting calibration pairs: show the marker in varied, still poses");
+      fillProgress(r.mutable_calibration_progress());
+      return r;
+    }
+    case v1::CALIBRATION_ACTION_PROGRESS: {
+      if (!session_.collecting()) return precondition("calibration is not collecting (send START first)");
+      const auto p = session_.progress();
+      auto r = reply(v1::REPLY_CODE_OK, p.hint);
+      fillProgress(r.mutable_calibration_progress());
+      return r;
+    }
+    case v1::CALIBRATION_ACTION_SOLVE: {
+      if (!session_.collecting()) return precondition("calibration is not collecting (send START first)");
+      const int minPairs = c.min_pairs() > 0 ? static_cast<int>(c.min_pairs()) : options_.calibration.collector.targetPairs;
+      if (session_.pairs() < minPairs) {
+        auto r = precondition("only " + std::to_string(session_.pairs()) + " of " + std::to_string(minPairs) +
+                              " pairs collected; still collecting");
+        fillProgress(r.mutable_calibration_progress());
+        return r;
+      }
+      auto sol = session_.solve(minPairs);
+      if (!sol.ok()) {
+        auto r = reply(v1::REPLY_CODE_FAILED, sol.error().message + "; still collecting");
+        fillProgress(r.mutable_calibration_progress());
+        return r;
+      }
+      if (sol->residualRmsDeg > options_.calibration.maxResidualDeg) {
+        auto r = reply(v1::REPLY_CODE_FAILED, "residual " + std::to_string(sol->residualRmsDeg) + " deg exceeds " +
+                                                  std::to_string(options_.calibration.maxResidualDeg) +
+                                                  " deg: poses not still or marker seen poorly; still collecting");
+        fillProgress(r.mutable_calibration_progress());
+        return r;
+      }
+      v1::CalibrationRecord rec;
+      auto* res = rec.mutable_result();
+      res->set_marker_id(options_.markerId);
+      toProto(sol->qAI, res->mutable_q_a_i());
+      res->set_residual_deg(sol->residualRmsDeg);
+      res->set_leave_one_out_deg(std::max(0.0, sol->leaveOneOutRmsDeg));
+      res->set_pairs(static_cast<uint32_t>(sol->pairs));
+      res->set_motions(static_cast<uint32_t>(sol->motions));
+      res->set_axis_spread(sol->axisSpread);
+      rec.set_created_unix_s(unixSeconds());
+      if (auto st = pipeline_->setCalibration(sol->qAI); !st.ok())
+        return reply(v1::REPLY_CODE_INTERNAL, "pipeline refused the calibration: " + st.error().describe());
+      rec.set_format(1);
+      if (auto st = store_.saveCalibration(rec); !st.ok())
+        return reply(v1::REPLY_CODE_INTERNAL, "calibration solved but not saved: " + st.error().describe());
+      session_.stop();
+      std::string extra;
+      if (registration_) {
+        // R_R_P was computed with the previous R_A_I: it no longer holds.
+        registration_.reset();
+        qRP_.reset();
+        (void)store_.removeRegistration();
+        extra = "; the previous APP registration was made with the old calibration and is forgotten";
+      }
+      calibration_ = rec;
+      qAI_ = sol->qAI;
+      std::ostringstream msg;
+      msg.precision(3);
+      msg << "calibrated marker " << options_.markerId << ": residual " << sol->residualRmsDeg << " deg, leave-one-out "
+          << std::max(0.0, sol->leaveOneOutRmsDeg) << " deg over " << sol->pairs << " pairs" << extra;
+      PAONAV_LOG(kInfo, "calibration") << msg.str();
+      auto r = reply(v1::REPLY_CODE_OK, msg.str());
+      *r.mutable_calibration() = rec.result();
+      return r;
+    }
+    case v1::CALIBRATION_ACTION_CANCEL: {
+      const bool was = session_.collecting();
+      session_.stop();
+      return reply(v1::REPLY_CODE_OK, was ? "calibration cancelled; the previous calibration stays" : "calibration was not collecting");
+    }
+    default: return invalid("calibrate.action", "action must be START, PROGRESS, SOLVE or CANCEL");
+  }
+}
+
+v1::CommandReply Workflow::registerApp(const v1::RegisterCommand& c) {
+  if (!std::isfinite(c.window_s()) || c.window_s() < 0.0 || c.window_s() > 10.0)
+    return invalid("register_app.window_s", "window must be 0 (default) or in (0, 10] seconds");
+  if (session_.collecting()) return reply(v1::REPLY_CODE_BUSY, "calibration is collecting: solve or cancel it first");
+  if (!qAI_) return precondition("marker " + options_.markerId + " is not calibrated: calibrate before registering the APP");
+  if (tracking_) return precondition("tracking is running: reset tracking before registering again");
+  const double w = c.window_s() > 0 ? c.window_s() : options_.registrationWindowS;
+  if (imu_.empty()) return precondition("no IMU samples from the marker");
+  // The newest w seconds of the stream, contiguous for the host core.
+  const TimeNs tStart = imu_.back().t - secToNs(w) - secToNs(0.05);
+  std::vector<host::ImuMeasurement> window;
+  for (const auto& m : imu_)
+    if (m.t >= tStart) window.push_back(m);
+  host::RegistrationOptions ro = options_.registration;
+  ro.maxWindowS = w;
+  ro.minWindowS = std::min(ro.minWindowS, 0.9 * w);
+  auto res0 = host::registerApp(window, qAI_, ro);
+  if (!res0.ok()) return reply(v1::REPLY_CODE_FAILED, res0.error().message);
+  const auto& rr = *res0;
+  const Quat qRP = rr.qRP;
+  const double motion = rr.motionDeg;
+  const size_t samples = static_cast<size_t>(rr.samples);
+  v1::RegistrationRecord rec;
+  rec.set_format(1);
+  rec.set_marker_id(options_.markerId);
+  rec.set_created_unix_s(unixSeconds());
+  auto* res = rec.mutable_result();
+  toProto(canonical(qRP), res->mutable_q_r_p());
+  res->set_samples(static_cast<uint32_t>(samples));
+  res->set_window_s(w);
+  res->set_motion_deg(motion);
+  const auto& last = imu_.back();
+  res->mutable_imu_calibration()->set_system(static_cast<uint32_t>(last.calibSys));
+  res->mutable_imu_calibration()->set_gyroscope(static_cast<uint32_t>(last.calibGyro));
+  res->mutable_imu_calibration()->set_accelerometer(static_cast<uint32_t>(last.calibAccel));
+  res->mutable_imu_calibration()->set_magnetometer(static_cast<uint32_t>(last.calibMag));
+  if (auto st = store_.saveRegistration(rec); !st.ok())
+    return reply(v1::REPLY_CODE_INTERNAL, "registration computed but not saved: " + st.error().describe());
+  registration_ = rec;
+  qRP_ = qRP;
+  std::ostringstream m;
+  m.precision(3);
+  m << "APP registered over " << w << " s (" << samples << " samples, motion " << motion << " deg)";
+  PAONAV_LOG(kInfo, "registration") << m.str();
+  auto r = reply(v1::REPLY_CODE_OK, m.str());
+  *r.mutable_registration() = rec.result();
+  return r;
+}
+
+v1::CommandReply Workflow::track(const v1::TrackCommand& c) {
+  if (c.side() != v1::HIP_SIDE_UNSPECIFIED && c.side() != v1::HIP_SIDE_LEFT && c.side() != v1::HIP_SIDE_RIGHT)
+    return invalid("track.side", "side must be LEFT or RIGHT");
+  if (c.has_native()) {
+    if (!validInclination(c.native_inclination_deg()))
+      return invalid("track.native_inclination_deg", "native inclination must be in [0, 90] degrees");
+    if (!validAnteversion(c.native_anteversion_deg()))
+      return invalid("track.native_anteversion_deg", "native anteversion must be in [-60, 60] degrees");
+  }
+  if (!options_.planFromConfig) {
+    if (c.side() == v1::HIP_SIDE_UNSPECIFIED) return invalid("track.side", "no hip side configured: give it with the command");
+    if (!c.has_native()) return invalid("track.has_native", "no native orientation configured: give it with the command");
+  }
+  if (session_.collecting()) return reply(v1::REPLY_CODE_BUSY, "calibration is collecting: solve or cancel it first");
+  if (!qAI_) return precondition("marker " + options_.markerId + " is not calibrated");
+  if (!qRP_) return precondition("the APP is not registered: register before starting tracking");
+  if (tracking_) return precondition("tracking is already running: reset tracking to take a new t0");
+  const TimeNs t0 = latestImuTime();
+  if (t0 < 0) return precondition("no IMU samples from the marker");
+  const auto est = pipeline_->estimate(t0);
+  if (!est.valid || !est.optical || est.timeSinceOpticalS < 0 || est.timeSinceOpticalS > options_.trackMaxOpticalAgeS)
+    return precondition("the marker is not seen by the camera: t0 needs a current optical fix");
+  const auto qRI0 = pipeline_->imuAt(t0);
+  if (!qRI0) return precondition("no IMU orientation at t0");
+
+  host::HipPlan plan = options_.plan;
+  if (c.side() != v1::HIP_SIDE_UNSPECIFIED) plan.side = fromProtoSide(c.side());
+  if (c.has_native()) plan.nativeRadiographic = {c.native_inclination_deg(), c.native_anteversion_deg()};
+  auto ref = host::TrackingReference::create(*qRP_, *qRI0, *qAI_, est.qCA, plan);
+  if (!ref.ok()) return reply(v1::REPLY_CODE_FAILED, ref.error().message);
+  const AnglePair native = plan.nativeRadiographic;
+  v1::TrackingReferenceRecord rec;
+  ref->toRecord(&rec);
+  rec.set_format(1);
+  rec.set_marker_id(options_.markerId);
+  rec.set_created_unix_s(unixSeconds());
+  tracking_ = rec;
+  saveTracking();
+  if (auto st = store_.saveTracking(*tracking_); !st.ok()) {
+    tracking_.reset();
+    return reply(v1::REPLY_CODE_INTERNAL, "t0 reference not saved: " + st.error().describe());
+  }
+  reference_ = *ref;
+  referenceAngles_ = orientationFromAxis(plan.side, ref->nativeAxisP()).valueOr({});
+  t0HostNs_ = t0;
+  trackingResumed_ = false;
+  std::ostringstream m;
+  m.precision(4);
+  m << "tracking started (" << sideName(plan.side) << " hip, native RI " << native.inclinationDeg << " RA "
+    << native.anteversionDeg << ")";
+  PAONAV_LOG(kInfo, "tracking") << m.str();
+  auto r = reply(v1::REPLY_CODE_OK, m.str());
+  *r.mutable_tracking() = trackingStarted();
+  return r;
+}
+
+void Workflow::saveTracking() {
+  if (!tracking_) return;
+  tracking_->set_has_target(hasTarget_);
+  if (hasTarget_) fillAngles(target_, tracking_->mutable_target_radiographic());
+  else tracking_->clear_target_radiographic();
+}
+
+v1::CommandReply Workflow::reset(const v1::ResetCommand& c) {
+  const auto scope = c.scope();
+  if (scope != v1::RESET_SCOPE_TRACKING && scope != v1::RESET_SCOPE_REGISTRATION && scope != v1::RESET_SCOPE_CALIBRATION &&
+      scope != v1::RESET_SCOPE_ALL)
+    return invalid("reset.scope", "scope must be TRACKING, REGISTRATION, CALIBRATION or ALL");
+  std::vector<std::string> forgot;
+  auto failed = [&](const Status& st) { return st.ok() ? std::string() : st.error().describe(); };
+  std::string problem;
+  {  // every scope forgets t0
+    if (tracking_) forgot.push_back("t0 reference");
+    tracking_.reset();
+    reference_.reset();
+    trackingResumed_ = false;
+    problem += failed(store_.removeTracking());
+  }
+  if (scope >= v1::RESET_SCOPE_REGISTRATION) {
+    if (registration_) forgot.push_back("APP registration");
+    registration_.reset();
+    qRP_.reset();
+    problem += failed(store_.removeRegistration());
+  }
+  if (scope >= v1::RESET_SCOPE_CALIBRATION) {
+    if (calibration_) forgot.push_back("calibration of marker " + options_.markerId);
+    if (session_.collecting()) forgot.push_back("calibration in progress");
+    session_.stop();
+    calibration_.reset();
+    qAI_.reset();
+    pipeline_->clearCalibration();
+    problem += failed(store_.removeCalibration(options_.markerId));
+  }
+  if (scope == v1::RESET_SCOPE_ALL) {
+    if (hasTarget_) forgot.push_back("target");
+    hasTarget_ = false;
+    pipeline_->resetFusion();
+  }
+  if (!problem.empty()) return reply(v1::REPLY_CODE_INTERNAL, "reset, but the state directory was not cleaned: " + problem);
+  std::string msg = forgot.empty() ? "nothing to forget" : "forgot:";
+  for (size_t i = 0; i < forgot.size(); ++i) msg += (i ? ", " : " ") + forgot[i];
+  PAONAV_LOG(kInfo, "workflow") << "reset: " << msg;
+  return reply(v1::REPLY_CODE_OK, msg);
+}
+
+v1::CommandReply Workflow::setTarget(const v1::SetTargetCommand& c) {
+  if (c.clear()) {
+    hasTarget_ = false;
+  } else {
+    if (!validInclination(c.inclination_deg()))
+      return invalid("set_target.inclination_deg", "target inclination must be in [0, 90] degrees");
+    if (!validAnteversion(c.anteversion_deg()))
+      return invalid("set_target.anteversion_deg", "target anteversion must be in [-60, 60] degrees");
+    hasTarget_ = true;
+    target_ = {c.inclination_deg(), c.anteversion_deg()};
+  }
+  if (tracking_) {
+    saveTracking();
+    if (auto st = store_.saveTracking(*tracking_); !st.ok())
+      return reply(v1::REPLY_CODE_INTERNAL, "target set but not saved: " + st.error().describe());
+  }
+  std::ostringstream m;
+  m.precision(4);
+  if (hasTarget_) m << "target RI " << target_.inclinationDeg << " RA " << target_.anteversionDeg;
+  else m << "target cleared";
+  return reply(v1::REPLY_CODE_OK, m.str());
+}
+
+void Workflow::fillProgress(v1::CalibrationProgress* out) const {
+  const auto p = session_.progress();
+  out->set_collecting(p.collecting);
+  out->set_pairs(static_cast<uint32_t>(p.pairs));
+  out->set_pairs_wanted(static_cast<uint32_t>(p.pairsWanted));
+  out->set_axis_spread(p.axisSpread);
+  out->set_axis_spread_wanted(p.axisSpreadWanted);
+  out->set_marker_still(p.markerStill);
+  out->set_marker_seen(p.markerSeen);
+  out->set_hint(p.hint);
+}
+
+v1::TrackingStarted Workflow::trackingStarted() const {
+  v1::TrackingStarted t;
+  if (!reference_) return t;
+  t.set_side(toProtoSide(reference_->plan().side));
+  fillSet(referenceAngles_, t.mutable_reference());
+  t.set_t0_host_ns(t0HostNs_);
+  t.set_resumed(trackingResumed_);
+  return t;
+}
+
+v1::NavMode Workflow::baseMode(const host::NavEstimate& est) const {
+  if (!qAI_) return v1::NAV_MODE_NOT_CALIBRATED;
+  if (tracking_) return est.valid && est.optical ? v1::NAV_MODE_TRACKING_OPTICAL : v1::NAV_MODE_TRACKING_IMU_ONLY;
+  if (!qRP_) return v1::NAV_MODE_NOT_REGISTERED;
+  return v1::NAV_MODE_READY;
+}
+
+v1::NavState Workflow::navState(TimeNs t, const InputCondition& input) const {
+  v1::NavState nav;
+  const auto est = pipeline_->estimate(t);
+  v1::NavMode mode = baseMode(est);
+  std::string reason;
+  switch (mode) {
+    case v1::NAV_MODE_NOT_CALIBRATED:
+      reason = session_.collecting() ? "calibrating: " + session_.progress().hint : "marker " + options_.markerId + " not calibrated";
+      break;
+    case v1::NAV_MODE_NOT_REGISTERED: reason = "APP not registered"; break;
+    case v1::NAV_MODE_READY: reason = "registered: start tracking at t0"; break;
+    case v1::NAV_MODE_TRACKING_OPTICAL: reason = "marker seen"; break;
+    case v1::NAV_MODE_TRACKING_IMU_ONLY:
+      reason = !est.valid ? (trackingResumed_ ? "tracking resumed: waiting for the first optical fix" : "waiting for the first optical fix")
+                          : "marker not seen: IMU only";
+      break;
+    default: break;
+  }
+  if (input.fault) {
+    mode = v1::NAV_MODE_FAULT;
+    reason = input.reason;
+  } else if (input.stale) {
+    mode = v1::NAV_MODE_STALE;
+    reason = input.reason;
+  }
+  nav.set_mode(mode);
+  nav.set_reason(reason);
+  nav.set_marker_id(options_.markerId);
+  nav.set_fusion(pipeline_->options().fusion == host::FusionKind::kPaper ? "paper" : host::fusionKindName(pipeline_->options().fusion));
+  nav.set_time_since_optical_fix_s(est.timeSinceOpticalS);
+  auto* q = nav.mutable_quality();
+  q->set_orientation_sigma_deg(est.sigmaDeg);
+  q->set_reprojection_error_px(est.lastReprojectionErrorPx);
+  q->set_ippe_error_ratio(est.lastIppeRatio);
+  q->set_innovation_nis(est.lastNis);
+  q->set_updates_accepted(est.updatesAccepted);
+  q->set_updates_rejected(est.updatesRejected);
+  q->set_score(est.qualityScore);
+  nav.set_has_target(hasTarget_);
+  if (hasTarget_) fillAngles(target_, nav.mutable_target_radiographic());
+  if (reference_) {
+    nav.set_side(toProtoSide(reference_->plan().side));
+    fillSet(referenceAngles_, nav.mutable_reference());
+    if (est.valid) {
+      const Quat dRP = reference_->fragmentRotationP(est.qCA);
+      const Vec3 n = reference_->axisP(est.qCA);
+      if (auto o = reference_->angles(est.qCA); o.ok()) {
+        fillSet(*o, nav.mutable_current());
+        nav.mutable_delta_radiographic()->set_inclination_deg(o->radiographic.inclinationDeg -
+                                                              referenceAngles_.radiographic.inclinationDeg);
+        nav.mutable_delta_radiographic()->set_anteversion_deg(o->radiographic.anteversionDeg -
+                                                              referenceAngles_.radiographic.anteversionDeg);
+      }
+      toProto(canonical(dRP), nav.mutable_fragment_rotation_p());
+      nav.set_fragment_rotation_deg(rad2deg(angleOf(dRP)));
+      toProto(n, nav.mutable_acetabular_axis_p());
+      nav.set_live(mode == v1::NAV_MODE_TRACKING_OPTICAL || mode == v1::NAV_MODE_TRACKING_IMU_ONLY);
+    }
+  }
+  return nav;
+}
+
+v1::StatusReply Workflow::status(TimeNs t, const InputCondition& input) const {
+  v1::StatusReply s;
+  *s.mutable_nav() = navState(t, input);
+  s.set_calibrated(calibration_.has_value());
+  s.set_registered(registration_.has_value());
+  s.set_tracking(tracking_.has_value());
+  if (calibration_) *s.mutable_calibration() = calibration_->result();
+  if (registration_) *s.mutable_registration() = registration_->result();
+  if (tracking_) *s.mutable_tracking_reference() = trackingStarted();
+  fillProgress(s.mutable_calibration_progress());
+  s.set_state_dir(store_.dir().string());
+  s.set_version(options_.version);
+  return s;
+}
+
+std::string Workflow::summary() const {
+  if (tracking_) return std::string(trackingResumed_ ? "tracking (resumed)" : "tracking") + ", marker " + options_.markerId;
+  if (session_.collecting()) return "calibrating marker " + options_.markerId + ": " + std::to_string(session_.pairs()) + " pairs";
+  if (qRP_) return "ready: registered, waiting for t0";
+  if (qAI_) return "calibrated, APP not registered";
+  return "marker " + options_.markerId + " not calibrated";
+}
+
+}  // namespace paonav::daemon

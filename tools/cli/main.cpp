@@ -1,0 +1,394 @@
+// paonav: the command-line client of paonavd. See --help.
+// CLI11 trips GCC 12's -Wnull-dereference inside std::string (a false positive).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <CLI/CLI.hpp>
+#pragma GCC diagnostic pop
+#include <unistd.h>
+
+#include <chrono>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "client.h"
+#include "paonav/common/clock.h"
+#include "paonav/common/proto_util.h"
+#include "paonav/common/signals.h"
+#include "paonav/common/transport.h"
+#include "paonav/v1/nav.pb.h"
+#include "render.h"
+#include "truth_compare.h"
+
+#ifndef PAONAV_VERSION
+#define PAONAV_VERSION "0"
+#endif
+
+namespace {
+
+using namespace paonav;
+using namespace paonav::cli;
+
+constexpr int kExitRefused = 1;
+constexpr int kExitUnreachable = 3;
+
+constexpr const char* kAbout = R"(paonav - drive and watch the paonav navigation daemon (paonavd)
+
+The surgical workflow, one step per command:
+  paonav calibrate        show the hand-held marker to the camera in varied still poses
+                          until the progress bar is full; prints the residual
+  paonav register         marker on the APP registration device, held still
+  paonav track            marker on the fragment, seen by the camera: t0
+  paonav watch            live angles, mode and quality (Ctrl-C stops)
+  paonav status | reset | target
+
+Exit codes: 0 done, 1 refused or failed (the reply says why), 2 bad usage,
+3 the daemon did not answer within --timeout-ms.)";
+
+bool tty() { return isatty(STDOUT_FILENO) == 1; }
+
+void printReply(const v1::CommandReply& r, bool json) {
+  if (json) {
+    auto j = toJson(r, false);
+    std::cout << (j.ok() ? *j : "{}") << std::endl;
+  } else {
+    (r.code() == v1::REPLY_CODE_OK ? std::cout : std::cerr) << describeReply(r) << std::endl;
+  }
+}
+
+// Sends one command and prints the reply; returns the exit code.
+int oneShot(const Target& target, const v1::Command& cmd, bool json) {
+  auto client = Client::connect(target);
+  if (!client.ok()) {
+    std::cerr << "paonav: " << client.error().message << "\n";
+    return kExitUnreachable;
+  }
+  auto r = client->send(cmd);
+  if (!r.ok()) {
+    std::cerr << "paonav: " << r.error().message << "\n";
+    return kExitUnreachable;
+  }
+  printReply(*r, json);
+  return exitCodeFor(*r);
+}
+
+int runStatus(const Target& target, bool json) {
+  v1::Command cmd;
+  cmd.mutable_status();
+  auto client = Client::connect(target);
+  if (!client.ok()) {
+    std::cerr << "paonav: " << client.error().message << "\n";
+    return kExitUnreachable;
+  }
+  auto r = client->send(cmd);
+  if (!r.ok()) {
+    std::cerr << "paonav: " << r.error().message << "\n";
+    return kExitUnreachable;
+  }
+  if (json || !r->has_status()) {
+    printReply(*r, true);
+  } else {
+    std::cout << statusText(r->status());
+  }
+  return exitCodeFor(*r);
+}
+
+struct WatchOptions {
+  int count = 0;
+  double durationS = 0;
+  double rateHz = 10;
+  std::string truth;
+  int64_t simEpoch = 0;
+  bool untilScenarioEnd = false;
+  bool summaryOnly = false;
+};
+
+int runWatch(const Target& target, const WatchOptions& w, bool json) {
+  std::optional<TruthCompare> truth;
+  if (!w.truth.empty()) {
+    auto t = TruthCompare::create(w.truth, w.simEpoch);
+    if (!t.ok()) {
+      std::cerr << "paonav: " << t.error().message << "\n";
+      return 2;
+    }
+    truth.emplace(std::move(t).value());
+  } else if (w.untilScenarioEnd) {
+    std::cerr << "paonav: --until-scenario-end needs --truth and --sim-epoch\n";
+    return 2;
+  }
+  auto sub = Subscriber::connect({target.navEndpoint()}, {"nav"});
+  if (!sub.ok()) {
+    std::cerr << "paonav: " << sub.error().message << "\n";
+    return kExitUnreachable;
+  }
+  const auto& clock = MonotonicClock::instance();
+  const TimeNs start = clock.now();
+  TimeNs lastMessage = start, lastDraw = 0;
+  const TimeNs drawPeriod = w.rateHz > 0 ? secToNs(1.0 / w.rateHz) : 0;
+  const bool inPlace = tty() && !json;
+  int received = 0;
+  int rc = 0;
+  while (!stopRequested()) {
+    auto m = sub->receive(100);
+    const TimeNs now = clock.now();
+    if (w.durationS > 0 && now - start >= secToNs(w.durationS)) break;
+    if (truth && w.untilScenarioEnd && truth->scenarioTimeS(now) >= truth->scenarioDurationS()) break;
+    if (!m.ok()) continue;
+    if (!*m) {
+      if (now - lastMessage > msToNs(target.timeoutMs)) {
+        if (inPlace) std::cout << "\n";
+        std::cerr << "paonav: no nav state from " << target.navEndpoint() << " for " << target.timeoutMs
+                  << " ms (is paonavd running? --host/--nav-port)\n";
+        rc = kExitUnreachable;
+        break;
+      }
+      continue;
+    }
+    lastMessage = now;
+    v1::NavState nav;
+    if (!parseMessage((*m)->payload, &nav, 1 << 20).ok()) continue;
+    ++received;
+    std::optional<TruthSample> ts;
+    if (truth) ts = truth->add(nav);
+    if (json && !w.summaryOnly) {
+      auto j = toJson(nav, false);
+      if (j.ok()) {
+        if (ts) {
+          // The truth rides along as an extra object for scripts.
+          std::string line = j->substr(0, j->size() - 1);
+          line += ",\"truth\":{\"scenario_s\":" + std::to_string(ts->scenarioS) + ",\"phase\":\"" + ts->phase +
+                  "\",\"inclination_deg\":" + std::to_string(ts->radiographic.inclinationDeg) +
+                  ",\"anteversion_deg\":" + std::to_string(ts->radiographic.anteversionDeg) + "}}";
+          std::cout << line << "\n";
+        } else {
+          std::cout << *j << "\n";
+        }
+      }
+    } else if (!json && !w.summaryOnly && (drawPeriod == 0 || now - lastDraw >= drawPeriod)) {
+      lastDraw = now;
+      const std::string line = navLine(nav, ts ? &*ts : nullptr);
+      if (inPlace) std::cout << "\r\033[K" << line << std::flush;
+      else std::cout << line << "\n";
+    }
+    if (w.count > 0 && received >= w.count) break;
+  }
+  if (inPlace) std::cout << "\n";
+  std::cout << std::flush;
+  if (truth) std::cout << (json ? truth->summaryJson() + "\n" : truth->summaryText()) << std::flush;
+  return rc;
+}
+
+struct CalibrateOptions {
+  std::string action;  // empty: guided
+  double maxS = 300;
+  int minPairs = 0;
+  double pollMs = 250;
+};
+
+int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
+  auto client = Client::connect(target);
+  if (!client.ok()) {
+    std::cerr << "paonav: " << client.error().message << "\n";
+    return kExitUnreachable;
+  }
+  auto send = [&](v1::CalibrationAction a) {
+    v1::Command c;
+    c.mutable_calibrate()->set_action(a);
+    c.mutable_calibrate()->set_min_pairs(static_cast<uint32_t>(std::max(0, o.minPairs)));
+    return client->send(c);
+  };
+  if (!o.action.empty()) {
+    const v1::CalibrationAction a = o.action == "start"      ? v1::CALIBRATION_ACTION_START
+                                    : o.action == "progress" ? v1::CALIBRATION_ACTION_PROGRESS
+                                    : o.action == "solve"    ? v1::CALIBRATION_ACTION_SOLVE
+                                                             : v1::CALIBRATION_ACTION_CANCEL;
+    auto r = send(a);
+    if (!r.ok()) {
+      std::cerr << "paonav: " << r.error().message << "\n";
+      return kExitUnreachable;
+    }
+    printReply(*r, json);
+    return exitCodeFor(*r);
+  }
+  auto r = send(v1::CALIBRATION_ACTION_START);
+  if (!r.ok()) {
+    std::cerr << "paonav: " << r.error().message << "\n";
+    return kExitUnreachable;
+  }
+  if (r->code() != v1::REPLY_CODE_OK) {
+    printReply(*r, json);
+    return exitCodeFor(*r);
+  }
+  if (!json) std::cout << "Calibration: show the marker to the camera, hold each pose still, then tilt to a new one.\n";
+  const auto& clock = MonotonicClock::instance();
+  const TimeNs deadline = clock.now() + secToNs(o.maxS);
+  const bool inPlace = tty() && !json;
+  std::string lastLine;
+  v1::CalibrationProgress last;
+  auto finishLine = [&] {
+    if (inPlace) std::cout << "\n";
+  };
+  bool solveDue = false;
+  std::string lastSolveFailure;
+  while (!stopRequested()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(o.pollMs)));
+    auto p = send(v1::CALIBRATION_ACTION_PROGRESS);
+    if (!p.ok()) {
+      finishLine();
+      std::cerr << "paonav: " << p.error().message << "\n";
+      return kExitUnreachable;
+    }
+    if (p->code() != v1::REPLY_CODE_OK) {  // e.g. reset or cancelled by someone else
+      finishLine();
+      printReply(*p, json);
+      return exitCodeFor(*p);
+    }
+    last = p->calibration_progress();
+    const std::string line = progressLine(last);
+    if (json) {
+      if (line != lastLine) {
+        auto j = toJson(last, false);
+        std::cout << (j.ok() ? *j : "{}") << std::endl;
+      }
+    } else if (inPlace) {
+      std::cout << "\r\033[K" << line << std::flush;
+    } else if (line != lastLine) {
+      std::cout << line << "\n";
+    }
+    lastLine = line;
+    const bool complete = last.pairs() >= last.pairs_wanted() && last.axis_spread() >= last.axis_spread_wanted();
+    const bool timeUp = clock.now() >= deadline;
+    solveDue = complete || timeUp;
+    if (!solveDue) continue;
+    auto s = send(v1::CALIBRATION_ACTION_SOLVE);
+    if (!s.ok()) {
+      finishLine();
+      std::cerr << "paonav: " << s.error().message << "\n";
+      return kExitUnreachable;
+    }
+    if (s->code() == v1::REPLY_CODE_OK || timeUp) {
+      finishLine();
+      if (s->code() != v1::REPLY_CODE_OK) (void)send(v1::CALIBRATION_ACTION_CANCEL);
+      printReply(*s, json);
+      if (!json && s->has_calibration()) {
+        const auto& c = s->calibration();
+        std::cout << "  residual " << c.residual_deg() << " deg, leave-one-out " << c.leave_one_out_deg() << " deg, "
+                  << c.pairs() << " pairs, " << c.motions() << " motions, axis spread " << c.axis_spread() << "\n"
+                  << "  R_A_I = (w " << c.q_a_i().w() << ", x " << c.q_a_i().x() << ", y " << c.q_a_i().y() << ", z "
+                  << c.q_a_i().z() << ")\n";
+      }
+      return exitCodeFor(*s);
+    }
+    if (s->message() != lastSolveFailure && !json) {
+      finishLine();
+      std::cout << "  not yet: " << s->message() << "\n";
+    }
+    lastSolveFailure = s->message();
+  }
+  finishLine();
+  (void)send(v1::CALIBRATION_ACTION_CANCEL);
+  std::cerr << "paonav: interrupted, calibration cancelled\n";
+  return 130;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{kAbout, "paonav"};
+  app.set_version_flag("--version", std::string("paonav ") + PAONAV_VERSION);
+  app.require_subcommand(1);
+  Target target;
+  bool json = false;
+  app.add_option("--host", target.host, "host running paonavd")->capture_default_str();
+  app.add_option("--nav-port", target.navPort, "paonavd nav/health PUB port")->capture_default_str();
+  app.add_option("--command-port", target.commandPort, "paonavd command REP port")->capture_default_str();
+  app.add_option("--timeout-ms", target.timeoutMs, "give up when paonavd does not answer within this time")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 600000));
+  app.add_flag("--json", json, "machine-readable output: protobuf JSON, one object per line");
+
+  auto* status = app.add_subcommand("status", "workflow state, angles, links");
+
+  WatchOptions w;
+  auto* watch = app.add_subcommand("watch", "live angles, mode and quality, refreshing in place (Ctrl-C stops)");
+  watch->add_option("--count", w.count, "stop after N nav states");
+  watch->add_option("--duration-s", w.durationS, "stop after this many seconds");
+  watch->add_option("--rate-hz", w.rateHz, "screen refresh rate of the human display (--json prints every state)")->capture_default_str();
+  watch->add_option("--truth", w.truth, "simulated runs: ground truth from the scenario, sim or sim:FILE");
+  watch->add_option("--sim-epoch", w.simEpoch, "the devices' --sim-epoch (CLOCK_MONOTONIC ns)");
+  watch->add_flag("--until-scenario-end", w.untilScenarioEnd, "stop when the scenario ends (needs --truth)");
+  watch->add_flag("--summary-only", w.summaryOnly, "print only the summary at the end");
+
+  CalibrateOptions co;
+  auto* calibrate = app.add_subcommand("calibrate", "IMU-to-marker calibration, guided with a progress bar");
+  calibrate->add_option("--max-s", co.maxS, "give up (solve if possible) after this long")->capture_default_str();
+  calibrate->add_option("--min-pairs", co.minPairs, "solve with at least this many pairs (0: daemon default)");
+  calibrate->add_option("--action", co.action, "one step only, for scripts")
+      ->check(CLI::IsMember({"start", "progress", "solve", "cancel"}));
+
+  double windowS = 0;
+  auto* reg = app.add_subcommand("register", "APP registration: marker still on the registration device");
+  reg->add_option("--window-s", windowS, "still window to average, seconds (0: daemon default)");
+
+  std::string side;
+  std::vector<double> native;
+  auto* track = app.add_subcommand("track", "start tracking now (t0): marker on the fragment and seen");
+  track->add_option("--side", side, "hip side (default: config)")->check(CLI::IsMember({"left", "right"}));
+  track->add_option("--native", native, "planned native radiographic inclination,anteversion in degrees, e.g. 52,12")
+      ->delimiter(',')
+      ->expected(2);
+
+  std::string scope = "tracking";
+  auto* reset = app.add_subcommand("reset", "forget workflow state");
+  reset->add_option("--scope", scope, "tracking | registration | calibration | all")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"tracking", "registration", "calibration", "all"}));
+
+  std::vector<double> angles;
+  bool clear = false;
+  auto* target_ = app.add_subcommand("target", "set the target radiographic RI RA (degrees), or --clear");
+  target_->add_option("angles", angles, "RI RA")->expected(2);
+  target_->add_flag("--clear", clear, "remove the target");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  paonav::installStopHandlers();
+
+  if (status->parsed()) return runStatus(target, json);
+  if (watch->parsed()) return runWatch(target, w, json);
+  if (calibrate->parsed()) return runCalibrate(target, co, json);
+  v1::Command cmd;
+  if (reg->parsed()) {
+    cmd.mutable_register_app()->set_window_s(windowS);
+  } else if (track->parsed()) {
+    auto* t = cmd.mutable_track();
+    if (side == "left") t->set_side(v1::HIP_SIDE_LEFT);
+    if (side == "right") t->set_side(v1::HIP_SIDE_RIGHT);
+    if (native.size() == 2) {
+      t->set_has_native(true);
+      t->set_native_inclination_deg(native[0]);
+      t->set_native_anteversion_deg(native[1]);
+    }
+  } else if (reset->parsed()) {
+    const v1::ResetScope s = scope == "all"            ? v1::RESET_SCOPE_ALL
+                             : scope == "calibration"  ? v1::RESET_SCOPE_CALIBRATION
+                             : scope == "registration" ? v1::RESET_SCOPE_REGISTRATION
+                                                       : v1::RESET_SCOPE_TRACKING;
+    cmd.mutable_reset()->set_scope(s);
+  } else if (target_->parsed()) {
+    if (clear == (angles.size() == 2)) {
+      std::cerr << "paonav target: give RI RA, or --clear\n";
+      return 2;
+    }
+    auto* t = cmd.mutable_set_target();
+    t->set_clear(clear);
+    if (!clear) {
+      t->set_inclination_deg(angles[0]);
+      t->set_anteversion_deg(angles[1]);
+    }
+  }
+  return oneShot(target, cmd, json);
+}
