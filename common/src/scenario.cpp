@@ -256,24 +256,27 @@ GroundTruth Scenario::truth(TimeNs t) const {
 
 ImuReading Scenario::imuReading(TimeNs t) const {
   const ImuModel& m = spec_.imu;
-  const double period = 1.0 / m.rateHz;
-  const double ts = nsToSec(t);
-  const auto index = static_cast<uint64_t>(std::max(0.0, std::floor(ts / period)));
+  // Integer nanoseconds: the sample latched at r.t must be the one returned
+  // for t = r.t exactly (floating point would land a nanosecond early).
+  const TimeNs period = std::max<TimeNs>(1, std::llround(1e9 / m.rateHz));
+  // Before the epoch the first pose holds, but samples keep coming with
+  // fresh noise (a real chip is never frozen while the timeline waits).
+  const int64_t index = t >= 0 ? t / period : -((-t + period - 1) / period);
   ImuReading r;
   r.index = index;
-  r.t = secToNs(static_cast<double>(index) * period);
+  r.t = index * period;
   const GroundTruth g = truth(r.t - msToNs(m.latencyMs));
   // The tilt bias is a fixed error of the fusion's gravity estimate: a small
   // rotation of the reference frame about a horizontal axis.
   const Vec3 tiltAxis = unitVector(spec_.seed, 77).cwiseProduct(Vec3(1, 1, 0)).normalized();
   const Quat tilt = expQuat(tiltAxis * deg2rad(m.tiltBiasDeg));
-  const Vec3 noise = gaussian3(spec_.seed, kStreamImuOrientation, index) * deg2rad(m.orientationNoiseDeg);
+  const Vec3 noise = gaussian3(spec_.seed, kStreamImuOrientation, static_cast<uint64_t>(index)) * deg2rad(m.orientationNoiseDeg);
   r.qRI = (tilt * g.qRW * g.qWI * expQuat(noise)).normalized();
   // Heading drift also shows in the gyro as a tiny rate about gravity; it is
   // below the noise and left out. The bias is constant in I.
   const Vec3 bias = unitVector(spec_.seed, 78) * deg2rad(m.gyroBiasDps);
-  r.angularRateI = g.angularRateI + bias + gaussian3(spec_.seed, kStreamImuGyro, index) * deg2rad(m.gyroNoiseDps);
-  r.gravityI = g.gravityI + gaussian3(spec_.seed, kStreamImuGravity, index) * 0.01;
+  r.angularRateI = g.angularRateI + bias + gaussian3(spec_.seed, kStreamImuGyro, static_cast<uint64_t>(index)) * deg2rad(m.gyroNoiseDps);
+  r.gravityI = g.gravityI + gaussian3(spec_.seed, kStreamImuGravity, static_cast<uint64_t>(index)) * 0.01;
   return r;
 }
 

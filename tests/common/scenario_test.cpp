@@ -27,7 +27,7 @@ TEST(Scenario, SameSeedSameNoiseWhateverTheOrder) {
   const ImuReading b1 = b.imuReading(t1);
   EXPECT_EQ(a1.qRI.coeffs(), b1.qRI.coeffs());
   EXPECT_EQ(a2.qRI.coeffs(), b2.qRI.coeffs());
-  EXPECT_EQ(a1.index, static_cast<uint64_t>(5012));
+  EXPECT_EQ(a1.index, 5012);
 }
 
 TEST(Scenario, DifferentSeedsDifferentNoise) {
@@ -152,5 +152,30 @@ TEST(Scenario, BadFileNamesKeyAndReason) {
   EXPECT_NE(sc3.error().message.find("imu.rate"), std::string::npos) << sc3.error().message;
 }
 
+}  // namespace
+}  // namespace paonav
+
+namespace paonav {
+namespace {
+TEST(Scenario, ImuReadingAtItsOwnLatchTimeIsTheSameSample) {
+  const Scenario sc = Scenario::builtIn();
+  for (TimeNs t : {secToNs(1.0), secToNs(33.33), secToNs(101.27)}) {
+    const ImuReading r = sc.imuReading(t);
+    EXPECT_LE(r.t, t);
+    EXPECT_GT(r.t + msToNs(10), t);
+    EXPECT_EQ(sc.imuReading(r.t).index, r.index);
+    EXPECT_EQ(sc.imuReading(r.t - 1).index + 1, r.index);
+  }
+}
+
+TEST(Scenario, ImuSamplesKeepChangingBeforeTheEpoch) {
+  const Scenario sc = Scenario::builtIn();
+  const ImuReading a = sc.imuReading(-secToNs(1.0));
+  const ImuReading b = sc.imuReading(-secToNs(1.0) + msToNs(10));
+  EXPECT_EQ(a.index, -100);
+  EXPECT_EQ(b.index, -99);
+  EXPECT_NE(a.qRI.coeffs(), b.qRI.coeffs());
+  EXPECT_LT(rad2deg(angleBetween(a.qRI, sc.truth(0).qRI)), 1.0);
+}
 }  // namespace
 }  // namespace paonav

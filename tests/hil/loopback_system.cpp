@@ -197,7 +197,12 @@ Result<LoopbackSystem::WorkflowReplies> LoopbackSystem::runWorkflowToTracking() 
   auto start = calibrate(v1::CALIBRATION_ACTION_START);
   if (!start.ok() || start->code() != v1::REPLY_CODE_OK) return fail("calibrate start", start);
   sleepUntilScenario(nsToSec(holds.back()->end) + 0.1);
-  auto solve = calibrate(v1::CALIBRATION_ACTION_SOLVE);
+  // As `paonav calibrate` does once the poses are done: solve with what was
+  // collected, provided it is enough for a determined solution.
+  v1::Command solveCmd;
+  solveCmd.mutable_calibrate()->set_action(v1::CALIBRATION_ACTION_SOLVE);
+  solveCmd.mutable_calibrate()->set_min_pairs(std::min<uint32_t>(6, static_cast<uint32_t>(holds.size())));
+  auto solve = command(solveCmd);
   if (!solve.ok() || solve->code() != v1::REPLY_CODE_OK) return fail("calibrate solve", solve);
   out.calibration = *solve;
   sleepUntilScenario(phaseEndS("registration") - 0.2);

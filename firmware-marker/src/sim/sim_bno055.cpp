@@ -79,7 +79,7 @@ void SimBno055::resetRegisters() {
   fusionSince_ = -1;
   profileRestored_ = false;
   latch_.reset();
-  shownIndex_ = UINT64_MAX;
+  shownIndex_ = INT64_MIN;
   frozenUntil_ = 0;
 }
 
@@ -142,7 +142,7 @@ void SimBno055::refreshOutputs(TimeNs now) {
     // CONFIG mode: output data reset to zero, fusion halted.
     std::fill(page0_.begin() + addr(Reg::kAccData), page0_.begin() + addr(Reg::kCalibStat) + 1, uint8_t{0});
     latch_.reset();
-    shownIndex_ = UINT64_MAX;
+    shownIndex_ = INT64_MIN;
     return;
   }
   if (now < frozenUntil_ && latch_) return;  // registers stop updating
@@ -150,12 +150,7 @@ void SimBno055::refreshOutputs(TimeNs now) {
   const ImuReading r = scenario_.imuReading(simNow);
   if (r.index == shownIndex_) return;
   shownIndex_ = r.index;
-  // The latch time is the first nanosecond at which the scenario shows this
-  // sample: r.t is computed in floating point and can sit 1 ns before it, so
-  // that imuReading(latch - epoch) would return the previous sample.
-  TimeNs latchT = r.t;
-  for (int i = 0; i < 4 && scenario_.imuReading(latchT).index < r.index; ++i) ++latchT;
-  latch_ = options_.epoch + latchT;
+  latch_ = options_.epoch + r.t;  // the scenario's sample time, exact in integer ns
 
   const uint8_t unitSel = page0_[addr(Reg::kUnitSel)];
   auto remap = AxisRemap::fromRegisters(page0_[addr(Reg::kAxisMapConfig)], page0_[addr(Reg::kAxisMapSign)]);

@@ -169,7 +169,7 @@ struct GroundTruth {
 // One simulated IMU reading: what an ideal BNO055 would put in its registers.
 struct ImuReading {
   TimeNs t = 0;               // scenario time the sample is latched
-  uint64_t index = 0;         // sample number (t * rate)
+  int64_t index = 0;          // sample number, floor(t * rate); negative before the epoch
   Quat qRI;                   // with noise, bias, drift and latency
   Vec3 angularRateI;          // rad/s
   Vec3 gravityI;              // m/s^2

@@ -138,7 +138,7 @@ class SimBno055 final : public i2c::I2cBus {
   TimeNs fusionSince_ = -1;
   bool profileRestored_ = false;
   std::optional<TimeNs> latch_;
-  uint64_t shownIndex_ = UINT64_MAX;
+  int64_t shownIndex_ = INT64_MIN;
   TimeNs lastFaultCheck_ = 0;  // scenario time
   SimBno055Stats stats_;
 };
