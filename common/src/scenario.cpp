@@ -131,6 +131,7 @@ void Scenario::generate() {
   keys_.push_back({0, inPelvis(calibBase)});
   addPhase("idle", PhaseKind::kIdle, m.idleS, 0);
   keys_.push_back({t, inPelvis(calibBase)});
+  std::vector<Quat> calibrationPoses;
   for (int j = 1; j <= m.calibrationPoses; ++j) {
     // Axes cycle through the marker's x, y and z with random perturbation so
     // that the motion axes span all three dimensions (calibration needs it).
@@ -144,8 +145,14 @@ void Scenario::generate() {
       const Vec3 offset(uniformIn(seed, 3000 + k, -0.02, 0.02), uniformIn(seed, 4000 + k, -0.015, 0.015),
                         m.calibrationDistanceM + uniformIn(seed, 5000 + k, -0.02, 0.02));
       pose = {facing * expQuat(axis * angle), offset};
-      if (trackable(cam, pose, spec_.marker.sizeM, 55.0) || attempt > 50) break;
+      // Each pose must differ clearly from every earlier one (and from the
+      // base), or a calibration collector would rightly refuse it as a repeat.
+      bool separated = angleBetween(pose.q, calibBase.q) >= deg2rad(15.0);
+      for (const Quat& q : calibrationPoses)
+        separated = separated && angleBetween(pose.q, q) >= deg2rad(15.0);
+      if ((separated && trackable(cam, pose, spec_.marker.sizeM, 55.0)) || attempt > 200) break;
     }
+    calibrationPoses.push_back(pose.q);
     addPhase("calibration-move-" + std::to_string(j), PhaseKind::kCalibrationMove, m.calibrationMoveS, j);
     keys_.push_back({t, inPelvis(pose)});
     addPhase("calibration-" + std::to_string(j), PhaseKind::kCalibrationHold, m.calibrationHoldS, j);

@@ -157,7 +157,25 @@ Result<Subscriber> Subscriber::connect(const std::vector<std::string>& endpoints
   } catch (const zmq::error_t& e) {
     return Error(ErrorCode::kInvalidArgument, std::string("cannot connect subscriber: ") + e.what(), e.num());
   }
+  sub.endpoints_ = endpoints;
   return sub;
+}
+
+Status Subscriber::reconnect() {
+  try {
+    for (const auto& e : endpoints_) {
+      try {
+        socket_.disconnect(e);
+      } catch (const zmq::error_t&) {
+        // ENOENT: the connection was already gone; connecting again is the point.
+      }
+      socket_.connect(e);
+    }
+  } catch (const zmq::error_t& e) {
+    return zmqError("reconnect", e);
+  }
+  ++reconnects_;
+  return okStatus();
 }
 
 Result<std::optional<Message>> Subscriber::receive(int timeoutMs) {

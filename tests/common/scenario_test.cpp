@@ -179,3 +179,19 @@ TEST(Scenario, ImuSamplesKeepChangingBeforeTheEpoch) {
 }
 }  // namespace
 }  // namespace paonav
+
+namespace paonav {
+namespace {
+TEST(Scenario, CalibrationPosesAreClearlyDistinct) {
+  const Scenario sc = Scenario::builtIn();
+  const auto holds = sc.phasesOfKind(PhaseKind::kCalibrationHold);
+  ASSERT_EQ(holds.size(), 12u);
+  for (size_t i = 0; i < holds.size(); ++i)
+    for (size_t j = 0; j < i; ++j) {
+      const double d = rad2deg(angleBetween(sc.truth(holds[i]->mid()).cameraMarker.q,
+                                            sc.truth(holds[j]->mid()).cameraMarker.q));
+      EXPECT_GE(d, 15.0) << "poses " << j + 1 << " and " << i + 1;
+    }
+}
+}  // namespace
+}  // namespace paonav

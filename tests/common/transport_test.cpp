@@ -116,3 +116,32 @@ TEST(Transport, BadEndpointIsInvalidArgument) {
 
 }  // namespace
 }  // namespace paonav
+
+namespace paonav {
+namespace {
+
+// libzmq never reconnects after a peer exceeded maxMessageBytes; reconnect()
+// is how a silent link heals.
+TEST(Transport, ReconnectHealsALinkKilledByAnOversizedMessage) {
+  auto pub = Publisher::bind("tcp://127.0.0.1:*");
+  ASSERT_TRUE(pub.ok());
+  SocketOptions small;
+  small.maxMessageBytes = 1024;
+  auto sub = Subscriber::connect({pub->endpoint()}, {"imu"}, small);
+  ASSERT_TRUE(sub.ok());
+  ASSERT_TRUE(publishUntilReceived(*pub, *sub, "imu", "hello").has_value());
+  ASSERT_TRUE(pub->publish("imu", std::string(4096, 'x')).ok());
+  bool dead = true;
+  for (int i = 0; i < 30; ++i) {
+    ASSERT_TRUE(pub->publish("imu", "after").ok());
+    auto m = sub->receive(10);
+    if (m.ok() && *m && (*m)->payload == "after") dead = false;
+  }
+  EXPECT_TRUE(dead) << "libzmq reconnected by itself; reconnect() may no longer be needed";
+  ASSERT_TRUE(sub->reconnect().ok());
+  EXPECT_TRUE(publishUntilReceived(*pub, *sub, "imu", "healed").has_value());
+  EXPECT_EQ(sub->reconnects(), 1u);
+}
+
+}  // namespace
+}  // namespace paonav

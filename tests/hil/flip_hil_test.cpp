@@ -19,7 +19,7 @@ seed = 19
 pixel_noise = 3.0
 [motion]
 idle_s = 2.0
-calibration_poses = 6
+calibration_poses = 8
 calibration_move_s = 0.8
 calibration_hold_s = 1.5
 transfer_s = 1.5

@@ -81,12 +81,20 @@ class Subscriber {
   // is discarded, counted in malformed() and reported as an error.
   Result<std::optional<Message>> receive(int timeoutMs);
   uint64_t malformed() const { return malformed_; }
+  // Drops and re-establishes every connection. libzmq gives up on a peer
+  // for good after a protocol error (e.g. a message over maxMessageBytes),
+  // even when a new publisher binds the endpoint; a link that stays silent
+  // is healed by calling this.
+  Status reconnect();
+  uint64_t reconnects() const { return reconnects_; }
   zmq::socket_t& socket() { return socket_; }
 
  private:
   explicit Subscriber(zmq::socket_t s) : socket_(std::move(s)) {}
   zmq::socket_t socket_;
+  std::vector<std::string> endpoints_;
   uint64_t malformed_ = 0;
+  uint64_t reconnects_ = 0;
 };
 
 class Replier {
