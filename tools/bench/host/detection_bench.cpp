@@ -129,7 +129,10 @@ void arucoBench(benchmark::State& state, bool aruco3, const char* name) {
 void BM_ArucoDefault(benchmark::State& state) { arucoBench(state, false, "aruco-default"); }
 void BM_Aruco3(benchmark::State& state) { arucoBench(state, true, "aruco3"); }
 
-#define SIZES ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMillisecond)
+// Process CPU time: cv::aruco runs parallel_for over the cores, ours is one thread.
+#define SIZES                                                                                  \
+  ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMillisecond) \
+      ->MeasureProcessCPUTime()->UseRealTime()
 BENCHMARK(BM_OursRoi) SIZES;
 BENCHMARK(BM_OursFull) SIZES;
 BENCHMARK(BM_ArucoDefault) SIZES;
