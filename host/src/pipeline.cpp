@@ -9,6 +9,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "paonav/host/detection/marker_detector.h"
 #include "paonav/host/pose/planar_pose.h"
 
 namespace paonav::host {

@@ -10,4 +10,9 @@ if(TARGET paonav::tracker_sim)
   paonav_add_test(NAME host_integration_tests LABEL integration TIMEOUT 180
     SOURCES pipeline_e2e_test.cpp
     LIBS paonav::host paonav::tracker_sim)
+  target_include_directories(host_integration_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  paonav_add_test(NAME host_scene_tests LABEL unit
+    SOURCES scene_detection_test.cpp
+    LIBS paonav::host paonav::tracker_sim)
+  target_include_directories(host_scene_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endif()

@@ -21,14 +21,14 @@
 #include "paonav/common/geometry.h"
 #include "paonav/common/result.h"
 #include "paonav/common/rotation.h"
-#include "paonav/host/detection/marker_detector.h"   // DetectionMode, detectionModeName
+#include "paonav/host/detection/detection_mode.h"    // DetectionMode, detectionModeName
 #include "paonav/host/fusion/orientation_filter.h"   // FusionKind, FusionOptions, parse/name
 #include "paonav/host/time/imu_buffer.h"             // ImuMeasurement
 
 namespace paonav::host {
 
 // ImuMeasurement (one fused BNO055 sample on the host clock) is declared in
-// time/imu_buffer.h, DetectionMode in detection/marker_detector.h, FusionKind
+// time/imu_buffer.h, DetectionMode in detection/detection_mode.h, FusionKind
 // in fusion/orientation_filter.h; all are included above.
 
 // A decoded 8-bit grayscale image; the pipeline does not keep the pointer.

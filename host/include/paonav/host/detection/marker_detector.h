@@ -19,11 +19,9 @@
 #include <opencv2/core.hpp>
 
 #include "paonav/common/result.h"
+#include "paonav/host/detection/detection_mode.h"
 
 namespace paonav::host {
-
-enum class DetectionMode { kNone, kFull, kRoi };
-const char* detectionModeName(DetectionMode mode);  // "", "full", "roi"
 
 using MarkerCornersPx = std::array<Eigen::Vector2d, 4>;  // image px, aruco order (TL, TR, BR, BL)
 
