@@ -12,6 +12,7 @@
 #include "paonav/host/calibration/hand_eye.h"
 #include "paonav/host/calibration/pair_collector.h"
 #include "paonav/host/pipeline.h"
+#include "paonav/host/pose/planar_pose.h"
 #include "paonav/host/registration/app_registration.h"
 #include "paonav/host/tracking/tracking_reference.h"
 #include "paonav/tracker/sim/scene_renderer.h"
@@ -19,7 +20,9 @@
 namespace paonav::host {
 namespace {
 
-TEST(PipelineEndToEnd, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFrames) {
+class PipelineEndToEndFusion : public ::testing::TestWithParam<FusionKind> {};
+
+TEST_P(PipelineEndToEndFusion, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFrames) {
   const Scenario sc = Scenario::builtIn();
   auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720);
   ASSERT_TRUE(renderer.ok()) << renderer.error().describe();
@@ -28,6 +31,7 @@ TEST(PipelineEndToEnd, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFram
   po.dictionary = sc.spec().marker.dictionary;
   po.markerId = sc.spec().marker.id;
   po.markerSizeM = sc.spec().marker.sizeM;
+  po.fusion = GetParam();
   auto pipeline = Pipeline::create(po);
   ASSERT_TRUE(pipeline.ok()) << pipeline.error().describe();
   Pipeline& p = **pipeline;
@@ -133,9 +137,9 @@ TEST(PipelineEndToEnd, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFram
               static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(found),
               static_cast<unsigned long long>(roi), static_cast<unsigned long long>(fused),
               static_cast<unsigned long long>(imuOverruled), static_cast<unsigned long long>(c.detectionsMissed));
-  std::printf("e2e: %d reorientations, radiographic inclination error mean %.3f / worst %.3f deg, anteversion mean "
+  std::printf("e2e %s: %d reorientations, radiographic inclination error mean %.3f / worst %.3f deg, anteversion mean "
               "%.3f / worst %.3f deg\n",
-              holds, sumRi / std::max(holds, 1), worstRi, sumRa / std::max(holds, 1), worstRa);
+              fusionKindName(GetParam()), holds, sumRi / std::max(holds, 1), worstRi, sumRa / std::max(holds, 1), worstRa);
   ASSERT_TRUE(reference.has_value());
   EXPECT_EQ(holds, static_cast<int>(holdsList.size()));
   EXPECT_GT(roi, found / 2) << "ROI mode carries the tracking after the first find";
@@ -143,6 +147,76 @@ TEST(PipelineEndToEnd, CalibrateRegisterTrackAndMatchTheTrueAnglesOnRenderedFram
   EXPECT_LT(worstRa, 1.0);
   EXPECT_LT(sumRi / holds, 0.5);
   EXPECT_LT(sumRa / holds, 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Filters, PipelineEndToEndFusion, ::testing::Values(FusionKind::kMekf, FusionKind::kPaper),
+                         [](const ::testing::TestParamInfo<FusionKind>& p) { return std::string(p.param == FusionKind::kMekf ? "mekf" : "paper"); });
+
+}  // namespace
+}  // namespace paonav::host
+
+namespace paonav::host {
+namespace {
+
+// A marker almost facing the camera from further away: plain IPPE (lowest
+// reprojection error) picks the mirrored solution on some frames; the
+// pipeline, with the IMU prediction, must never fuse a flipped pose.
+TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.motion.markerTiltDeg = 2.0;
+  spec.motion.markerDistanceM = 0.40;
+  spec.motion.reorientMinDeg = 1.0;
+  spec.motion.reorientMaxDeg = 4.0;
+  spec.motion.reorientations = 6;
+  spec.occlusions.clear();
+  const Scenario sc = Scenario::fromSpec(spec).value();
+  auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720).value();
+  PipelineOptions po;
+  po.intrinsics = renderer.intrinsics();
+  po.markerSizeM = sc.spec().marker.sizeM;
+  auto p = Pipeline::create(po).value();
+  ASSERT_TRUE(p->setCalibration(sc.spec().qAI).ok());
+
+  int plainFlips = 0, fusedFlips = 0, fused = 0, overruled = 0, frames = 0;
+  TimeNs tImu = sc.findPhase("attach")->start - 200 * kNsPerMs;
+  uint64_t k = 0;
+  for (TimeNs t = sc.findPhase("attach")->start; t < sc.duration(); t += kNsPerSec / 15, ++k) {
+    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
+      const ImuReading r = sc.imuReading(tImu);
+      ImuMeasurement m;
+      m.t = r.t;
+      m.qRI = r.qRI;
+      m.angularRateI = r.angularRateI;
+      m.calibSys = m.calibGyro = m.calibAccel = 3;
+      (void)p->addImu(m);
+    }
+    const auto rf = renderer.render(t, k);
+    auto fr = p->addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+    ASSERT_TRUE(fr.ok());
+    if (!fr->poseValid) continue;
+    ++frames;
+    const Quat truth = sc.truth(t).cameraMarker.q;
+    auto plain = estimatePlanarPose(fr->corners, po.markerSizeM, po.intrinsics, std::nullopt);
+    ASSERT_TRUE(plain.ok());
+    const auto wrongChoice = [&](const PlanarPoseResult& r, const Quat& chosen) {
+      if (r.count < 2) return false;
+      const double d0 = angleBetween(r.solutions[0].cameraMarker.q, truth);
+      const double d1 = angleBetween(r.solutions[1].cameraMarker.q, truth);
+      const double dc = angleBetween(chosen, truth);
+      return dc > std::min(d0, d1) + 1e-9;
+    };
+    plainFlips += wrongChoice(*plain, plain->best().cameraMarker.q);
+    overruled += fr->choseByImu;
+    if (fr->fused) {
+      ++fused;
+      fusedFlips += wrongChoice(*plain, fr->cameraMarker.q);
+    }
+  }
+  std::printf("near-frontal at 0.40 m: %d poses, plain IPPE flipped %d, IMU overruled %d, fused %d with %d flips\n",
+              frames, plainFlips, overruled, fused, fusedFlips);
+  EXPECT_GT(plainFlips, 0) << "the scenario must flip plain IPPE";
+  EXPECT_EQ(fusedFlips, 0);
+  EXPECT_GT(fused, frames / 2);
 }
 
 }  // namespace
