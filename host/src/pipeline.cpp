@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include <opencv2/core.hpp>
 
@@ -26,6 +27,18 @@ Status validateOptions(const PipelineOptions& o) {
   if (!(o.minIppeRatio >= 1.0)) return Error(ErrorCode::kInvalidArgument, "minIppeRatio must be >= 1");
   if (!(o.gateChi2 > 0.0)) return Error(ErrorCode::kInvalidArgument, "gateChi2 must be > 0");
   if (!(o.opticalTimeoutS > 0.0)) return Error(ErrorCode::kInvalidArgument, "opticalTimeoutS must be > 0");
+  if (!(o.roiMaxAgeS >= 0.0)) return Error(ErrorCode::kInvalidArgument, "roiMaxAgeS must be >= 0");
+  if (o.imuCapacity < 16) return Error(ErrorCode::kInvalidArgument, "imuCapacity must be >= 16 samples");
+  const FusionOptions& f = o.fusionTuning;
+  for (const auto& [v, name] : {std::pair{f.markerSigmaDeg, "fusionTuning.markerSigmaDeg"},
+                                std::pair{f.imuIncrementSigmaDegPerSqrtS, "fusionTuning.imuIncrementSigmaDegPerSqrtS"},
+                                std::pair{f.markerOnlyRandomWalkDegPerSqrtS, "fusionTuning.markerOnlyRandomWalkDegPerSqrtS"},
+                                std::pair{f.alignmentRandomWalkDegPerSqrtS, "fusionTuning.alignmentRandomWalkDegPerSqrtS"},
+                                std::pair{f.imuAbsoluteSigmaDeg, "fusionTuning.imuAbsoluteSigmaDeg"},
+                                std::pair{f.paperProcessNoisePerS, "fusionTuning.paperProcessNoisePerS"}})
+    if (!(v > 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be > 0");
+  if (f.reinitAfterRejections < 1)
+    return Error(ErrorCode::kInvalidArgument, "fusionTuning.reinitAfterRejections must be >= 1");
   return okStatus();
 }
 
@@ -95,8 +108,6 @@ Status PipelineImpl::validateFrame(const FrameInput& f) const {
   if (lastFrameT_ && f.t < *lastFrameT_)
     return Error(ErrorCode::kOutOfRange, "frame time is " + std::to_string(nsToMs(*lastFrameT_ - f.t)) +
                                              " ms before the previous frame's");
-  if (filter_->time() > f.t && lastFrameT_)
-    return Error(ErrorCode::kOutOfRange, "frame time is before the fusion state's");
   return okStatus();
 }
 

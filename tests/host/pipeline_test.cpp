@@ -180,6 +180,9 @@ TEST(Pipeline, RejectsBadOptions) {
   o.intrinsics.fx = -1;
   EXPECT_FALSE(Pipeline::create(o).ok());
   o = {};
+  o.fusionTuning.markerSigmaDeg = 0.0;
+  EXPECT_NE(Pipeline::create(o).error().message.find("markerSigmaDeg"), std::string::npos);
+  o = {};
   o.markerId = 99;
   EXPECT_FALSE(Pipeline::create(o).ok());
   EXPECT_TRUE(Pipeline::create(PipelineOptions{}).ok());
