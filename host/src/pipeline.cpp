@@ -175,14 +175,14 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
       r.poseValid = true;
       r.cameraMarker = best.cameraMarker;
       r.reprojectionErrorPx = best.reprojectionErrorPx;
-      r.ippeRatio = pose->ippeRatio;
+      r.ippeRatio = std::isfinite(pose->ippeRatio) ? pose->ippeRatio : 1e6;  // one solution: unambiguous
       r.ambiguous = pose->ambiguous;
       r.choseByImu = pose->choseByPrediction;
       r.predictionErrorDeg = pose->predictionErrorDeg;
       lastPose_ = best.cameraMarker;
       lastPoseT_ = frame.t;
       lastReprojectionErrorPx_ = r.reprojectionErrorPx;
-      lastIppeRatio_ = std::isfinite(r.ippeRatio) ? r.ippeRatio : 1e6;
+      lastIppeRatio_ = r.ippeRatio;
 
       if (pose->poor) {
         r.gated = true;
