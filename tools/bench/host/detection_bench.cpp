@@ -105,11 +105,15 @@ void BM_OursFull(benchmark::State& state) {
   record(state, "ours-full", ms, found, tried);
 }
 
-void arucoBench(benchmark::State& state, bool aruco3, const char* name) {
+// tuned: ArUco3 as its authors intend it, with the marker-size prior that
+// lets it threshold a downscaled image (the marker is >= ~8 % of the frame
+// width here): minMarkerLengthRatioOriginalImg = 0.05.
+void arucoBench(benchmark::State& state, bool aruco3, const char* name, bool tuned = false) {
   const FrameSet& fs = frames(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   const auto dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
   cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
   params->useAruco3Detection = aruco3;
+  if (tuned) params->minMarkerLengthRatioOriginalImg = 0.05f;
   const int id = Scenario::builtIn().spec().marker.id;
   size_t i = 0;
   int found = 0, tried = 0;
@@ -128,6 +132,7 @@ void arucoBench(benchmark::State& state, bool aruco3, const char* name) {
 }
 void BM_ArucoDefault(benchmark::State& state) { arucoBench(state, false, "aruco-default"); }
 void BM_Aruco3(benchmark::State& state) { arucoBench(state, true, "aruco3"); }
+void BM_Aruco3Tuned(benchmark::State& state) { arucoBench(state, true, "aruco3-tuned", true); }
 
 // Process CPU time: cv::aruco runs parallel_for over the cores, ours is one thread.
 #define SIZES                                                                                  \
@@ -137,6 +142,7 @@ BENCHMARK(BM_OursRoi) SIZES;
 BENCHMARK(BM_OursFull) SIZES;
 BENCHMARK(BM_ArucoDefault) SIZES;
 BENCHMARK(BM_Aruco3) SIZES;
+BENCHMARK(BM_Aruco3Tuned) SIZES;
 
 }  // namespace
 
@@ -145,16 +151,18 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  std::printf("\nper-frame detection cost, ms (found rate)\n%-11s %16s %16s %16s %16s   roi vs aruco3 / vs default, "
-              "full vs default\n",
-              "size", "ours-roi", "ours-full", "aruco-default", "aruco3");
+  std::printf("\nper-frame detection cost, ms (found rate)\n%-11s %16s %16s %16s %16s %16s   roi vs aruco3 / vs "
+              "default / vs aruco3-tuned, full vs default\n",
+              "size", "ours-roi", "ours-full", "aruco-default", "aruco3", "aruco3-tuned");
   for (const char* size : {"640x480", "1280x720", "1920x1080"}) {
     auto get = [&](const char* mode) { return g_msPerFrame[std::string(mode) + " " + size]; };
     auto rate = [&](const char* mode) { return g_foundRate[std::string(mode) + " " + size]; };
-    std::printf("%-11s %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f)   %5.1fx / %5.1fx, %5.2fx\n", size,
-                get("ours-roi"), rate("ours-roi"), get("ours-full"), rate("ours-full"), get("aruco-default"),
-                rate("aruco-default"), get("aruco3"), rate("aruco3"), get("aruco3") / std::max(get("ours-roi"), 1e-9),
-                get("aruco-default") / std::max(get("ours-roi"), 1e-9),
+    const double roi = std::max(get("ours-roi"), 1e-9);
+    std::printf("%-11s %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f)   %5.1fx / %5.1fx / %5.1fx, "
+                "%5.2fx\n",
+                size, get("ours-roi"), rate("ours-roi"), get("ours-full"), rate("ours-full"), get("aruco-default"),
+                rate("aruco-default"), get("aruco3"), rate("aruco3"), get("aruco3-tuned"), rate("aruco3-tuned"),
+                get("aruco3") / roi, get("aruco-default") / roi, get("aruco3-tuned") / roi,
                 get("aruco-default") / std::max(get("ours-full"), 1e-9));
   }
   return 0;
