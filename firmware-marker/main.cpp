@@ -4,6 +4,7 @@
 // the status LED, nRESET and the registration button through libgpiod.
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <iostream>
 
 #include "paonav/common/log.h"
@@ -11,6 +12,8 @@
 #include "paonav/marker/marker_app.h"
 
 namespace {
+
+void onSigusr1(int) { paonav::marker::MarkerApp::requestSimButtonPress(); }
 
 int fail(const std::string& message) {
   std::cerr << "paonav-marker: " << message << "\n";
@@ -37,7 +40,8 @@ int main(int argc, char** argv) {
       "  paonav-marker --i2c sim:my-scenario.toml --sim-epoch $(date +%s%N)  share a timeline with the tracker\n"
       "  python3 -c 'import zmq;s=zmq.Context().socket(zmq.SUB);s.connect(\"tcp://localhost:5551\");...'\n\n"
       "Command-line flags override the config file; every config key is documented in\n"
-      "deploy/config/marker.toml. Stops cleanly on SIGTERM / SIGINT."};
+      "deploy/config/marker.toml. Stops cleanly on SIGTERM / SIGINT. With --gpio sim, SIGUSR1 presses the\n"
+      "simulated registration button (a register_app Command on topic \"command\")."};
   app.set_version_flag("--version", std::string("paonav-marker ") + PAONAV_VERSION);
 
   std::string configFile, i2cDev, address, gpioChip, publish, control, deviceId, profile, mode, logLevel;
@@ -104,6 +108,13 @@ int main(int argc, char** argv) {
     log::parseLevel(opts.logLevel, &level);
     log::setLevel(level);
     installStopHandlers();
+    if (opts.gpio.chip == "sim") {
+      // With the simulated GPIO, SIGUSR1 presses the registration button.
+      struct sigaction sa {};
+      sa.sa_handler = onSigusr1;
+      sigemptyset(&sa.sa_mask);
+      sigaction(SIGUSR1, &sa, nullptr);
+    }
 
     auto marker = MarkerApp::create(opts, MonotonicClock::instance());
     if (!marker) return fail(marker.error().describe());

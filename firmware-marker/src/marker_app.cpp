@@ -1,6 +1,8 @@
 #include "paonav/marker/marker_app.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <sstream>
 
 #include "paonav/common/log.h"
@@ -16,6 +18,8 @@ namespace {
 constexpr const char* kLog = "marker";
 constexpr TimeNs kLedTick = 10 * kNsPerMs;     // LED and button need no finer steps
 constexpr TimeNs kLateThreshold = 5 * kNsPerMs;// a read this late has missed half a period
+
+std::atomic<bool> gSimButtonRequest{false};
 
 uint64_t troubleCount(const bno055::DriverCounters& c) {
   return c.i2cErrors + c.corruptReads + c.droppedSamples + c.softResets + c.hardResets + c.selfResets +
@@ -123,6 +127,21 @@ Result<std::unique_ptr<MarkerApp>> MarkerApp::create(const MarkerOptions& option
   return app;
 }
 
+void MarkerApp::requestSimButtonPress() { gSimButtonRequest.store(true); }
+
+void MarkerApp::driveSimButton(TimeNs now) {
+  if (!simGpio_ || options_.gpio.buttonLine < 0) return;
+  const auto line = static_cast<unsigned>(options_.gpio.buttonLine);
+  const bool pressedLevel = !options_.gpio.buttonActiveLow;
+  if (gSimButtonRequest.exchange(false) && simButtonReleaseAt_ < 0) {
+    simGpio_->driveInput(line, pressedLevel);
+    simButtonReleaseAt_ = now + 120 * kNsPerMs;  // a finger, longer than the debounce time
+  } else if (simButtonReleaseAt_ >= 0 && now >= simButtonReleaseAt_) {
+    simGpio_->driveInput(line, !pressedLevel);
+    simButtonReleaseAt_ = -1;
+  }
+}
+
 gpio::LedPattern MarkerApp::ledPattern() const {
   if (driver_->streaming()) return driver_->calibration().full(static_cast<uint8_t>(options_.driver.mode))
                                        ? gpio::LedPattern::kSolid
@@ -189,6 +208,7 @@ Status MarkerApp::run() {
   while (!stopRequested()) {
     if (auto s = driver_->step()) publishSample(*s);
     TimeNs now = clock_.now();
+    driveSimButton(now);
     if (button_) {
       auto pressed = button_->poll(now);
       if (!pressed) ++gpioErrors_;

@@ -22,6 +22,7 @@
 #include "paonav/common/proto_util.h"
 #include "paonav/common/scenario.h"
 #include "paonav/common/transport.h"
+#include "paonav/v1/command.pb.h"
 #include "paonav/v1/device.pb.h"
 #include "paonav/v1/health.pb.h"
 #include "paonav/v1/imu.pb.h"
@@ -125,13 +126,14 @@ TEST(MarkerProcess, StreamsTheScenarioAtSensorRateAndStopsOnSigterm) {
                std::to_string(epoch), "--device-id", "marker-test"});
   ASSERT_GT(child.pid(), 0);
 
-  auto sub = Subscriber::connect({pubEp}, {"imu", "health"});
+  auto sub = Subscriber::connect({pubEp}, {"imu", "health", "command"});
   ASSERT_TRUE(sub.ok()) << sub.error().describe();
   const Scenario scenario = Scenario::builtIn();
 
   // Wait for the stream (650 ms power-on of the chip first).
   std::vector<v1::ImuSample> imu;
   std::vector<v1::DeviceHealth> health;
+  std::vector<v1::Command> commands;
   auto receiveOne = [&](int timeoutMs) {
     auto m = sub->receive(timeoutMs);
     if (!m.ok() || !m->has_value()) return false;
@@ -141,6 +143,9 @@ TEST(MarkerProcess, StreamsTheScenarioAtSensorRateAndStopsOnSigterm) {
     } else if ((*m)->topic == "health") {
       v1::DeviceHealth h;
       if (h.ParseFromString((*m)->payload)) health.push_back(h);
+    } else if ((*m)->topic == "command") {
+      v1::Command c;
+      if (c.ParseFromString((*m)->payload)) commands.push_back(c);
     }
     return true;
   };
@@ -152,7 +157,14 @@ TEST(MarkerProcess, StreamsTheScenarioAtSensorRateAndStopsOnSigterm) {
 
   const auto windowStart = std::chrono::steady_clock::now();
   const auto window = std::chrono::milliseconds(3000);
-  while (std::chrono::steady_clock::now() - windowStart < window) receiveOne(50);
+  bool pressed = false;
+  while (std::chrono::steady_clock::now() - windowStart < window) {
+    receiveOne(50);
+    if (!pressed && std::chrono::steady_clock::now() - windowStart > std::chrono::milliseconds(500)) {
+      ::kill(child.pid(), SIGUSR1);  // --gpio sim: presses the simulated button
+      pressed = true;
+    }
+  }
   const double windowS = std::chrono::duration<double>(std::chrono::steady_clock::now() - windowStart).count();
 
   // Rate.
@@ -181,6 +193,12 @@ TEST(MarkerProcess, StreamsTheScenarioAtSensorRateAndStopsOnSigterm) {
   EXPECT_GE(rate, 95.0) << imu.size() << " samples in " << windowS << " s";
   EXPECT_LT(worstDeg, 0.05);
   EXPECT_EQ(gaps, 0u);
+
+  // The button press went out once, debounced, as a register_app command.
+  ASSERT_EQ(commands.size(), 1u) << child.output();
+  EXPECT_TRUE(commands[0].has_register_app());
+  EXPECT_EQ(commands[0].header().role(), v1::DEVICE_ROLE_MARKER);
+  EXPECT_EQ(commands[0].header().device_id(), "marker-test");
 
   // Health once a second.
   ASSERT_GE(health.size(), 2u);

@@ -365,6 +365,14 @@ Bno055Driver::StatusCheck Bno055Driver::checkStatus(TimeNs now, DecodedStatus* o
 }
 
 std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
+  if (profileSavePending_) {
+    // Between two polls, so no published sample waits for the ~30 ms of
+    // CONFIG mode this takes.
+    profileSavePending_ = false;
+    saveProfileNow();
+    next_ = nextPollAfter(clock_.now());
+    return std::nullopt;
+  }
   const TimeNs scheduled = next_;
   auto r = readSample(scheduled);
   if (r && !r->has_value()) {
@@ -441,20 +449,21 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
       return s;
     }
   }
-  maybeSaveProfile(s);
+  if (!profileSaved_ && s.data.calibration.full(static_cast<uint8_t>(options_.mode))) {
+    profileSaved_ = true;
+    profileSavePending_ = true;
+  }
   next_ = nextPollAfter(clock_.now());
   return s;
 }
 
-void Bno055Driver::maybeSaveProfile(const Sample& s) {
-  if (profileSaved_ || !s.data.calibration.full(static_cast<uint8_t>(options_.mode))) return;
+void Bno055Driver::saveProfileNow() {
   // The offsets are read in CONFIG mode (datasheet 3.11.4): a ~30 ms gap,
   // once per run.
   std::array<uint8_t, kProfileBytes> bytes{};
   auto st = setMode(OprMode::kConfig);
   if (st) st = read(Reg::kAccOffset, bytes);
   auto back = setMode(options_.mode);
-  profileSaved_ = true;
   if (!st || !back) {
     lastEvent_ = "reading the calibration profile failed: " + (!st ? st.error() : back.error()).describe();
     PAONAV_LOG(kWarn, kLog) << lastEvent_;

@@ -48,6 +48,10 @@ class MarkerApp {
   // cannot go on (a socket that died); device trouble is the driver's job.
   Status run();
 
+  // With --gpio sim: press the simulated button (async-signal-safe; main
+  // calls it from its SIGUSR1 handler so a demo can "press" the button).
+  static void requestSimButtonPress();
+
   const std::string& publishEndpoint() const { return publisher_.endpoint(); }
   const std::string& controlEndpoint() const { return control_.endpoint(); }
   bno055::Bno055Driver& driver() { return *driver_; }
@@ -63,6 +67,7 @@ class MarkerApp {
   void publishHealth(TimeNs now);
   void publishRegisterCommand();
   gpio::LedPattern ledPattern() const;
+  void driveSimButton(TimeNs now);
 
   MarkerOptions options_;
   const Clock& clock_;
@@ -90,6 +95,7 @@ class MarkerApp {
   uint64_t lateSamples_ = 0;
   uint64_t buttonPresses_ = 0;
   uint64_t gpioErrors_ = 0;
+  TimeNs simButtonReleaseAt_ = -1;
 };
 
 }  // namespace paonav::marker

@@ -159,7 +159,7 @@ class Bno055Driver {
   enum class StatusCheck { kGood, kUnknown, kHandled };
   // Reads SYS_STATUS..OPR_MODE; on a confirmed bad status starts the fault handling.
   StatusCheck checkStatus(TimeNs now, DecodedStatus* out);
-  void maybeSaveProfile(const Sample& s);
+  void saveProfileNow();
   TimeNs nextPollAfter(TimeNs now) const;
   void countError(const Error& e);
 
@@ -186,6 +186,7 @@ class Bno055Driver {
   TimeNs nextVerify_ = 0;
   TimeNs scheduled_ = 0;
   bool profileSaved_ = false;
+  bool profileSavePending_ = false;
   std::optional<CalibrationProfile> profile_;
   CalibStatus calibration_;
   double temperatureC_ = 0;
