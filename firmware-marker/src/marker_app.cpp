@@ -73,6 +73,8 @@ Result<std::unique_ptr<MarkerApp>> MarkerApp::create(const MarkerOptions& option
     auto scenario = Scenario::load(options.scenarioSpec());
     if (!scenario) return scenario.error().wrap("--i2c " + options.i2c);
     app->epoch_ = resolveSimEpoch(options.simEpoch, clock);
+    // The simulated chip fuses at the scenario's rate; poll at that rate.
+    driverOptions.rateHz = std::min(driverOptions.rateHz, scenario->spec().imu.rateHz);
     sim::SimBno055Options so;
     so.address = options.driver.address;  // the ADR strap of the simulated board follows --address
     so.mounting = options.simMounting;
@@ -167,7 +169,7 @@ void MarkerApp::publishHealth(TimeNs now) {
   in.temperatureC = driver_->temperatureC();
   const double dt = nsToSec(now - lastHealth_);
   in.rateHz = dt > 0 ? static_cast<double>(c.samples - samplesAtLastHealth_) / dt : 0;
-  in.expectedRateHz = options_.driver.rateHz;
+  in.expectedRateHz = driver_->options().rateHz;
   in.uptimeS = nsToSec(now - startedAt_);
   in.message = driver_->lastEvent();
   in.counters = c.named();

@@ -107,7 +107,6 @@ void SimBno055::update(TimeNs now) {
       switch (f.kind) {
         case FaultKind::kImuNackBurst:
           nackUntil_ = std::max(nackUntil_, now + f.duration);
-          burstUntilReset_ = true;
           break;
         case FaultKind::kImuCorruptBytes: corruptPending_ += f.count; break;
         case FaultKind::kImuSelfReset:
@@ -120,7 +119,6 @@ void SimBno055::update(TimeNs now) {
     }
     lastFaultCheck_ = simNow;
   }
-  if (now >= nackUntil_) burstUntilReset_ = false;
   // Mode switch completion.
   if (now >= switchDone_ && mode_ != requested_) {
     mode_ = requested_;
@@ -326,7 +324,6 @@ void SimBno055::setResetLine(bool high) {
     // nRESET restarts the whole chip, its hung I2C engine included.
     corruptPending_ = 0;
     nackUntil_ = now;
-    burstUntilReset_ = false;
     startPowerOn(now);
   }
 }
@@ -334,7 +331,6 @@ void SimBno055::setResetLine(bool high) {
 void SimBno055::injectNackBurst(TimeNs duration) {
   std::lock_guard lock(mutex_);
   nackUntil_ = std::max(nackUntil_, clock_.now() + duration);
-  burstUntilReset_ = true;
 }
 
 void SimBno055::injectCorruptReads(int count) {

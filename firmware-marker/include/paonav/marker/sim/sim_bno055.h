@@ -124,7 +124,6 @@ class SimBno055 final : public i2c::I2cBus {
   std::array<uint8_t, 128> page1_{};
   uint8_t page_ = 0;
   TimeNs nackUntil_ = 0;          // power-on or NACK burst
-  bool burstUntilReset_ = false;  // burst active: an nRESET ends it
   bool resetLow_ = false;
   int corruptPending_ = 0;
   uint64_t corruptCounter_ = 0;
