@@ -179,12 +179,16 @@ void Bno055Driver::stepReset(TimeNs now) {
     ++counters_.hardResets;
     PAONAV_LOG(kInfo, kLog) << "hard reset (nRESET pulse)";
   } else {
-    // PAGE_ID first: SYS_TRIGGER lives on page 0.
+    // PAGE_ID first: SYS_TRIGGER lives on page 0. That write also tells
+    // whether the chip listens at all.
     auto st = write(Reg::kPageId, 0);
-    if (st) st = write(Reg::kSysTrigger, kTriggerRstSys);
     if (st) {
+      // The chip may reset before the STOP condition and so fail the
+      // trigger write itself; it listened to PAGE_ID, so the reset counts.
+      auto trig = write(Reg::kSysTrigger, kTriggerRstSys);
       ++counters_.softResets;
-      PAONAV_LOG(kInfo, kLog) << "soft reset (SYS_TRIGGER RST_SYS)";
+      PAONAV_LOG(kInfo, kLog) << "soft reset (SYS_TRIGGER RST_SYS)"
+                              << (trig ? "" : "; trigger write not acknowledged: " + trig.error().describe());
     } else if (nReset_ != nullptr) {
       // A chip that does not take the soft reset gets the hard one at once.
       escalation_ = std::max(escalation_, 2);
