@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -242,8 +243,11 @@ TEST(MarkerProcess, StreamsTheScenarioAtSensorRateAndStopsOnSigterm) {
   ASSERT_TRUE(err.ParseFromString(*junk));
   EXPECT_FALSE(err.error().empty());
 
+  const double span = static_cast<double>(imu.back().header().capture_time_ns() - imu.front().header().capture_time_ns());
+  const long slots = std::lround(span / 1e7) + 1;  // 10 ms latch slots covered
   std::cout << "[ marker ] " << imu.size() << " samples in " << windowS << " s = " << rate << " Hz, " << gaps
-            << " sequence gaps, worst quaternion error " << worstDeg << " deg\n"
+            << " sequence gaps, " << (slots - static_cast<long>(imu.size())) << " of " << slots
+            << " latch slots skipped, worst quaternion error " << worstDeg << " deg\n"
             << "[ marker ] capture -> publish latency p50 " << percentile(latencyUs, 0.5) << " us, p99 "
             << percentile(latencyUs, 0.99) << " us, max " << percentile(latencyUs, 1.0)
             << " us (includes the 3 ms poll phase after the latch)\n"
