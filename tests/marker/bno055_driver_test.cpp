@@ -339,5 +339,36 @@ duration_s = 1.0
   EXPECT_GT(samples.size(), 600u);
 }
 
+// The real chip's clock is not ours: without latch times the driver must
+// lock its polls onto the chip's output whether the chip is slower or faster.
+class RealChipTiming : public ::testing::TestWithParam<double> {};
+
+TEST_P(RealChipTiming, PollsLockOntoTheLatchWithoutLosingSamples) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.imu.rateHz = GetParam();  // the chip's actual output rate
+  RigOptions o;
+  o.scenario = Scenario::fromSpec(spec).value();
+  o.exactLatch = false;  // the driver polls at its nominal 100 Hz
+  SimRig rig(o);
+  rig.runUntil(5 * kNsPerSec);  // past the one-off profile read at full calibration
+  rig.trueLatch.clear();
+  const auto samples = rig.runUntil(15 * kNsPerSec);
+  ASSERT_EQ(samples.size(), rig.trueLatch.size());
+  // Every latch in the 10 s was read once: no sample lost, none twice.
+  const double expected = 10.0 * GetParam();
+  EXPECT_NEAR(static_cast<double>(samples.size()), expected, 2.0);
+  for (size_t i = 1; i < rig.trueLatch.size(); ++i) ASSERT_GT(rig.trueLatch[i], rig.trueLatch[i - 1]);
+  TimeNs worst = 0;
+  for (size_t i = 0; i < samples.size(); ++i) worst = std::max(worst, std::abs(samples[i].captureTimeNs - rig.trueLatch[i]));
+  EXPECT_LE(worst, 2 * kMs) << "capture time estimate vs the true latch";
+  const double repeatFraction = static_cast<double>(rig.driver->counters().duplicateReads) / static_cast<double>(samples.size());
+  EXPECT_LT(repeatFraction, 0.2);  // 1 % clock mismatch costs ~1 extra read in 6
+  std::cout << "[ marker ] chip at " << GetParam() << " Hz, driver at 100 Hz: " << samples.size()
+            << " samples in 10 s, capture error <= " << nsToMs(worst) << " ms, repeated polls "
+            << 100.0 * repeatFraction << " %\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(ChipRates, RealChipTiming, ::testing::Values(99.0, 99.7, 100.0, 100.3, 101.0));
+
 }  // namespace
 }  // namespace paonav::marker::bno055

@@ -24,6 +24,9 @@ struct RigOptions {
   bno055::DriverOptions driver;
   sim::SimBno055Options chip;
   bool wireReset = false;  // nRESET through a simulated GPIO line
+  // true: the driver gets the sim's exact latch times (as paonav-marker
+  // --i2c sim does); false: it must track the latch phase as on a real chip.
+  bool exactLatch = true;
 };
 
 class SimRig {
@@ -33,7 +36,7 @@ class SimRig {
     chip = std::make_unique<sim::SimBno055>(o.scenario, clock, o.chip);
     o.driver.pollAnchor = kEpoch;
     sim::SimBno055* c = chip.get();
-    o.driver.latchTime = [c] { return c->latchTime(); };
+    if (o.exactLatch) o.driver.latchTime = [c] { return c->latchTime(); };
     gpio::GpioOutput* reset = nullptr;
     if (o.wireReset) {
       gpioChip = std::make_unique<gpio::SimGpioChip>(clock);
@@ -55,7 +58,10 @@ class SimRig {
         break;
       }
       clock.set(next);
-      if (auto s = driver->step()) out.push_back(*s);
+      if (auto s = driver->step()) {
+        out.push_back(*s);
+        trueLatch.push_back(chip->latchTime().value_or(0));
+      }
       if (stop && stop()) break;
     }
     return out;
@@ -71,6 +77,7 @@ class SimRig {
   }
 
   ManualClock clock;
+  std::vector<TimeNs> trueLatch;  // the chip's latch time of every sample returned
   std::unique_ptr<sim::SimBno055> chip;
   std::unique_ptr<gpio::SimGpioChip> gpioChip;
   std::unique_ptr<gpio::GpioOutput> resetLine;

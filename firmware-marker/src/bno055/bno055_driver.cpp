@@ -11,6 +11,7 @@ namespace {
 constexpr TimeNs kChipIdPoll = 10 * kNsPerMs;
 constexpr TimeNs kDuplicateRepoll = 2 * kNsPerMs;
 constexpr TimeNs kOnTime = 1 * kNsPerMs;
+constexpr TimeNs kPhaseCreep = 150'000;  // 150 us per poll: follows up to 1.5 % clock mismatch
 constexpr const char* kLog = "bno055";
 
 std::string hex2(unsigned v) {
@@ -305,11 +306,12 @@ void Bno055Driver::stepConfigure(TimeNs now) {
   escalation_ = 0;
   consecutiveFailures_ = 0;
   haveLastBlock_ = false;
-  repolled_ = false;
   lastChange_ = t;
   nextVerify_ = t + options_.verifyInterval;
   enter(DriverState::kStreaming, t, nextPollAfter(t));
 }
+
+void Bno055Driver::shiftPhase(TimeNs dt) { phaseAdjust_ = ((phaseAdjust_ + dt) % period_ + period_) % period_; }
 
 TimeNs Bno055Driver::nextPollAfter(TimeNs now) const {
   const TimeNs anchor = options_.pollAnchor + options_.pollPhase + phaseAdjust_;
@@ -340,7 +342,7 @@ Result<std::optional<Sample>> Bno055Driver::readSample(TimeNs scheduled) {
     lastBlock_ = block;
     haveLastBlock_ = true;
     const auto latch = options_.latchTime ? options_.latchTime() : std::nullopt;
-    s.captureTimeNs = latch.value_or(s.readTimeNs);
+    s.captureTimeNs = latch.value_or(s.readTimeNs - options_.latchAgeEstimate);
     return std::optional<Sample>(std::move(s));
   }
   return lastError;
@@ -394,8 +396,9 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
       next_ = nextPollAfter(clock_.now());
       return std::nullopt;
     }
-    // Polled before the next latch: look again shortly.
-    repolled_ = lastPollOnTime_;
+    // Real chip: an on-time poll after an on-time fresh read came before
+    // the latch. Move the phase later; see the creep below.
+    if (lastPollOnTime_ && now - scheduled < kOnTime) shiftPhase(kDuplicateRepoll);
     next_ = now + kDuplicateRepoll;
     return std::nullopt;
   }
@@ -419,13 +422,15 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
   Sample s = std::move(**r);
   lastChange_ = now;
   lastPollOnTime_ = s.readTimeNs - scheduled < kOnTime;
-  if (repolled_) {
-    // The latch came between an on-time poll and the re-poll: move the
-    // phase later so the next polls land after the latch (the real chip's
-    // oscillator drifts against our clock). A duplicate after a late poll
-    // says nothing about the phase and does not count.
-    phaseAdjust_ = (phaseAdjust_ + kDuplicateRepoll) % period_;
-    repolled_ = false;
+  if (!options_.latchTime) {
+    // The real chip's oscillator is not our clock and the chip gives no
+    // latch timestamp. Each fresh sample moves the poll phase 150 us
+    // earlier; a poll that finds the previous sample (it came before the
+    // latch) moves it 2 ms later. The phase so hunts just after the latch
+    // whichever clock is faster (up to 1.5 % apart): no sample is lost,
+    // 3-18 % of polls are repeated (tests/marker RealChipTiming), and the
+    // latch lies within ~2 ms before the read start.
+    shiftPhase(-kPhaseCreep);
   }
 
   // Status with every sample: a self-reset shows as CONFIG mode / idle.

@@ -64,10 +64,13 @@ struct DriverOptions {
   // Calibration profile file: restored at start if present, saved when the
   // chip first reports full calibration. Empty: no file.
   std::filesystem::path profilePath;
-  // Where a sample's latch time comes from. Default: the start of the read
-  // transfer (the real chip gives nothing better). The simulated chip
-  // provides the exact scenario latch time.
+  // Where a sample's latch time comes from. The simulated chip provides the
+  // exact scenario latch time; the real chip gives none (see below).
   std::function<std::optional<TimeNs>()> latchTime;
+  // Without latchTime (the real chip): capture time = read start minus this
+  // estimate of the sample's age (the phase tracking keeps the read within
+  // ~2 ms after the latch).
+  TimeNs latchAgeEstimate = 1 * kNsPerMs;
 };
 
 struct Sample {
@@ -161,6 +164,7 @@ class Bno055Driver {
   StatusCheck checkStatus(TimeNs now, DecodedStatus* out);
   void saveProfileNow();
   TimeNs nextPollAfter(TimeNs now) const;
+  void shiftPhase(TimeNs dt);
   void countError(const Error& e);
 
   i2c::I2cBus& bus_;
@@ -179,7 +183,6 @@ class Bno055Driver {
   int consecutiveFailures_ = 0;
   DataBlock lastBlock_{};
   bool haveLastBlock_ = false;
-  bool repolled_ = false;
   bool lastPollOnTime_ = false;
   TimeNs phaseAdjust_ = 0;
   TimeNs lastChange_ = 0;
