@@ -37,9 +37,10 @@ int main(int argc, char** argv) {
       "  paonav-marker --config /etc/paonav/marker.toml            on the board\n"
       "  paonav-marker --i2c /dev/i2c-1 --gpio gpiochip0           the same, without a config file\n"
       "  paonav-marker --i2c sim --gpio sim                        simulated BNO055 on the built-in scenario\n"
-      "  paonav-marker --i2c sim:my-scenario.toml --sim-epoch $(date +%s%N)  share a timeline with the tracker\n"
-      "  python3 -c 'import zmq;s=zmq.Context().socket(zmq.SUB);s.connect(\"tcp://localhost:5551\");...'\n\n"
-      "Command-line flags override the config file; every config key is documented in\n"
+      "  EPOCH=$(python3 -c 'import time; print(time.monotonic_ns())')\n"
+      "  paonav-marker --i2c sim:my-scenario.toml --sim-epoch $EPOCH   one timeline with the other simulated programs\n\n"
+      "Subscribers: any ZeroMQ SUB socket on topic \"imu\" (paonav.v1.ImuSample, Python modules in\n"
+      "build/proto/python). Command-line flags override the config file; every config key is documented in\n"
       "deploy/config/marker.toml. Stops cleanly on SIGTERM / SIGINT. With --gpio sim, SIGUSR1 presses the\n"
       "simulated registration button (a register_app Command on topic \"command\")."};
   app.set_version_flag("--version", std::string("paonav-marker ") + PAONAV_VERSION);
