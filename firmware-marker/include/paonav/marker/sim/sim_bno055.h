@@ -95,7 +95,8 @@ class SimBno055 final : public i2c::I2cBus {
   void injectFrozenOutput(TimeNs duration);
   // Overwrites one register as a glitch would (bypasses every rule).
   void pokeRegister(int page, uint8_t reg, uint8_t value);
-  // Reads a register without a bus transfer or side effects (for tests).
+  // Reads a register without a bus transfer (for tests); time-driven state
+  // (mode switches, scenario faults) is brought up to date first.
   uint8_t peekRegister(int page, uint8_t reg);
 
   // The offsets the chip converges to (its "true" calibration).
