@@ -1,6 +1,8 @@
 #include "paonav/marker/marker_app.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <sstream>
 
 #include "paonav/common/log.h"
@@ -16,6 +18,8 @@ namespace {
 constexpr const char* kLog = "marker";
 constexpr TimeNs kLedTick = 10 * kNsPerMs;     // LED and button need no finer steps
 constexpr TimeNs kLateThreshold = 5 * kNsPerMs;// a read this late has missed half a period
+
+std::atomic<bool> gSimButtonRequest{false};
 
 uint64_t troubleCount(const bno055::DriverCounters& c) {
   return c.i2cErrors + c.corruptReads + c.droppedSamples + c.softResets + c.hardResets + c.selfResets +
@@ -69,6 +73,8 @@ Result<std::unique_ptr<MarkerApp>> MarkerApp::create(const MarkerOptions& option
     auto scenario = Scenario::load(options.scenarioSpec());
     if (!scenario) return scenario.error().wrap("--i2c " + options.i2c);
     app->epoch_ = resolveSimEpoch(options.simEpoch, clock);
+    // The simulated chip fuses at the scenario's rate; poll at that rate.
+    driverOptions.rateHz = std::min(driverOptions.rateHz, scenario->spec().imu.rateHz);
     sim::SimBno055Options so;
     so.address = options.driver.address;  // the ADR strap of the simulated board follows --address
     so.mounting = options.simMounting;
@@ -123,6 +129,21 @@ Result<std::unique_ptr<MarkerApp>> MarkerApp::create(const MarkerOptions& option
   return app;
 }
 
+void MarkerApp::requestSimButtonPress() { gSimButtonRequest.store(true); }
+
+void MarkerApp::driveSimButton(TimeNs now) {
+  if (!simGpio_ || options_.gpio.buttonLine < 0) return;
+  const auto line = static_cast<unsigned>(options_.gpio.buttonLine);
+  const bool pressedLevel = !options_.gpio.buttonActiveLow;
+  if (gSimButtonRequest.exchange(false) && simButtonReleaseAt_ < 0) {
+    simGpio_->driveInput(line, pressedLevel);
+    simButtonReleaseAt_ = now + 120 * kNsPerMs;  // a finger, longer than the debounce time
+  } else if (simButtonReleaseAt_ >= 0 && now >= simButtonReleaseAt_) {
+    simGpio_->driveInput(line, !pressedLevel);
+    simButtonReleaseAt_ = -1;
+  }
+}
+
 gpio::LedPattern MarkerApp::ledPattern() const {
   if (driver_->streaming()) return driver_->calibration().full(static_cast<uint8_t>(options_.driver.mode))
                                        ? gpio::LedPattern::kSolid
@@ -148,7 +169,7 @@ void MarkerApp::publishHealth(TimeNs now) {
   in.temperatureC = driver_->temperatureC();
   const double dt = nsToSec(now - lastHealth_);
   in.rateHz = dt > 0 ? static_cast<double>(c.samples - samplesAtLastHealth_) / dt : 0;
-  in.expectedRateHz = options_.driver.rateHz;
+  in.expectedRateHz = driver_->options().rateHz;
   in.uptimeS = nsToSec(now - startedAt_);
   in.message = driver_->lastEvent();
   in.counters = c.named();
@@ -189,6 +210,7 @@ Status MarkerApp::run() {
   while (!stopRequested()) {
     if (auto s = driver_->step()) publishSample(*s);
     TimeNs now = clock_.now();
+    driveSimButton(now);
     if (button_) {
       auto pressed = button_->poll(now);
       if (!pressed) ++gpioErrors_;

@@ -11,6 +11,7 @@ namespace {
 constexpr TimeNs kChipIdPoll = 10 * kNsPerMs;
 constexpr TimeNs kDuplicateRepoll = 2 * kNsPerMs;
 constexpr TimeNs kOnTime = 1 * kNsPerMs;
+constexpr TimeNs kPhaseCreep = 150'000;  // 150 us per poll: follows up to 1.5 % clock mismatch
 constexpr const char* kLog = "bno055";
 
 std::string hex2(unsigned v) {
@@ -179,12 +180,16 @@ void Bno055Driver::stepReset(TimeNs now) {
     ++counters_.hardResets;
     PAONAV_LOG(kInfo, kLog) << "hard reset (nRESET pulse)";
   } else {
-    // PAGE_ID first: SYS_TRIGGER lives on page 0.
+    // PAGE_ID first: SYS_TRIGGER lives on page 0. That write also tells
+    // whether the chip listens at all.
     auto st = write(Reg::kPageId, 0);
-    if (st) st = write(Reg::kSysTrigger, kTriggerRstSys);
     if (st) {
+      // The chip may reset before the STOP condition and so fail the
+      // trigger write itself; it listened to PAGE_ID, so the reset counts.
+      auto trig = write(Reg::kSysTrigger, kTriggerRstSys);
       ++counters_.softResets;
-      PAONAV_LOG(kInfo, kLog) << "soft reset (SYS_TRIGGER RST_SYS)";
+      PAONAV_LOG(kInfo, kLog) << "soft reset (SYS_TRIGGER RST_SYS)"
+                              << (trig ? "" : "; trigger write not acknowledged: " + trig.error().describe());
     } else if (nReset_ != nullptr) {
       // A chip that does not take the soft reset gets the hard one at once.
       escalation_ = std::max(escalation_, 2);
@@ -301,11 +306,12 @@ void Bno055Driver::stepConfigure(TimeNs now) {
   escalation_ = 0;
   consecutiveFailures_ = 0;
   haveLastBlock_ = false;
-  repolled_ = false;
   lastChange_ = t;
   nextVerify_ = t + options_.verifyInterval;
   enter(DriverState::kStreaming, t, nextPollAfter(t));
 }
+
+void Bno055Driver::shiftPhase(TimeNs dt) { phaseAdjust_ = ((phaseAdjust_ + dt) % period_ + period_) % period_; }
 
 TimeNs Bno055Driver::nextPollAfter(TimeNs now) const {
   const TimeNs anchor = options_.pollAnchor + options_.pollPhase + phaseAdjust_;
@@ -336,7 +342,7 @@ Result<std::optional<Sample>> Bno055Driver::readSample(TimeNs scheduled) {
     lastBlock_ = block;
     haveLastBlock_ = true;
     const auto latch = options_.latchTime ? options_.latchTime() : std::nullopt;
-    s.captureTimeNs = latch.value_or(s.readTimeNs);
+    s.captureTimeNs = latch.value_or(s.readTimeNs - options_.latchAgeEstimate);
     return std::optional<Sample>(std::move(s));
   }
   return lastError;
@@ -365,6 +371,14 @@ Bno055Driver::StatusCheck Bno055Driver::checkStatus(TimeNs now, DecodedStatus* o
 }
 
 std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
+  if (profileSavePending_) {
+    // Between two polls, so no published sample waits for the ~30 ms of
+    // CONFIG mode this takes.
+    profileSavePending_ = false;
+    saveProfileNow();
+    next_ = nextPollAfter(clock_.now());
+    return std::nullopt;
+  }
   const TimeNs scheduled = next_;
   auto r = readSample(scheduled);
   if (r && !r->has_value()) {
@@ -382,8 +396,9 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
       next_ = nextPollAfter(clock_.now());
       return std::nullopt;
     }
-    // Polled before the next latch: look again shortly.
-    repolled_ = lastPollOnTime_;
+    // Real chip: an on-time poll after an on-time fresh read came before
+    // the latch. Move the phase later; see the creep below.
+    if (lastPollOnTime_ && now - scheduled < kOnTime) shiftPhase(kDuplicateRepoll);
     next_ = now + kDuplicateRepoll;
     return std::nullopt;
   }
@@ -407,13 +422,15 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
   Sample s = std::move(**r);
   lastChange_ = now;
   lastPollOnTime_ = s.readTimeNs - scheduled < kOnTime;
-  if (repolled_) {
-    // The latch came between an on-time poll and the re-poll: move the
-    // phase later so the next polls land after the latch (the real chip's
-    // oscillator drifts against our clock). A duplicate after a late poll
-    // says nothing about the phase and does not count.
-    phaseAdjust_ = (phaseAdjust_ + kDuplicateRepoll) % period_;
-    repolled_ = false;
+  if (!options_.latchTime) {
+    // The real chip's oscillator is not our clock and the chip gives no
+    // latch timestamp. Each fresh sample moves the poll phase 150 us
+    // earlier; a poll that finds the previous sample (it came before the
+    // latch) moves it 2 ms later. The phase so hunts just after the latch
+    // whichever clock is faster (up to 1.5 % apart): no sample is lost,
+    // 3-18 % of polls are repeated (tests/marker RealChipTiming), and the
+    // latch lies within ~2 ms before the read start.
+    shiftPhase(-kPhaseCreep);
   }
 
   // Status with every sample: a self-reset shows as CONFIG mode / idle.
@@ -441,20 +458,21 @@ std::optional<Sample> Bno055Driver::stepStreaming(TimeNs now) {
       return s;
     }
   }
-  maybeSaveProfile(s);
+  if (!profileSaved_ && s.data.calibration.full(static_cast<uint8_t>(options_.mode))) {
+    profileSaved_ = true;
+    profileSavePending_ = true;
+  }
   next_ = nextPollAfter(clock_.now());
   return s;
 }
 
-void Bno055Driver::maybeSaveProfile(const Sample& s) {
-  if (profileSaved_ || !s.data.calibration.full(static_cast<uint8_t>(options_.mode))) return;
+void Bno055Driver::saveProfileNow() {
   // The offsets are read in CONFIG mode (datasheet 3.11.4): a ~30 ms gap,
   // once per run.
   std::array<uint8_t, kProfileBytes> bytes{};
   auto st = setMode(OprMode::kConfig);
   if (st) st = read(Reg::kAccOffset, bytes);
   auto back = setMode(options_.mode);
-  profileSaved_ = true;
   if (!st || !back) {
     lastEvent_ = "reading the calibration profile failed: " + (!st ? st.error() : back.error()).describe();
     PAONAV_LOG(kWarn, kLog) << lastEvent_;
