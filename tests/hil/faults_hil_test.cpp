@@ -10,31 +10,10 @@
 namespace paonav::hil {
 namespace {
 
-constexpr const char* kScenario = R"(
-name = "hil-faults"
-seed = 13
-[motion]
-idle_s = 2.0
-calibration_poses = 8
-calibration_move_s = 0.8
-calibration_hold_s = 1.5
-transfer_s = 1.5
-registration_s = 3.0
-attach_s = 3.0
-reorientations = 10
-reorient_move_s = 1.0
-reorient_hold_s = 2.0
-end_s = 1.0
-[[fault]]
-kind = "imu_self_reset"
-phase = "reorient-7"
-offset_s = 0.3
-[[fault]]
-kind = "imu_nack_burst"
-phase = "reorient-9"
-offset_s = 0.3
-duration_s = 0.3
-)";
+const std::string kScenario = scenarioToml(
+    {.name = "hil-faults", .seed = 13, .reorientations = 10,
+     .tables = "[[fault]]\nkind = \"imu_self_reset\"\nphase = \"reorient-7\"\noffset_s = 0.3\n"
+               "[[fault]]\nkind = \"imu_nack_burst\"\nphase = \"reorient-9\"\noffset_s = 0.3\nduration_s = 0.3\n"});
 
 const MonotonicClock& clk() { return MonotonicClock::instance(); }
 
@@ -43,10 +22,6 @@ struct Recovery {
   double resumedAfterMs = -1;  // restart -> first live tracking nav state
   bool sameReference = false;
 };
-
-bool trackingLive(const v1::NavState& n) {
-  return n.live() && (n.mode() == v1::NAV_MODE_TRACKING_OPTICAL || n.mode() == v1::NAV_MODE_TRACKING_IMU_ONLY);
-}
 
 // Kills one program at scenario time `atS`, restarts it after `downS`, and
 // measures how the nav output reacted.

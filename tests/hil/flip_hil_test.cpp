@@ -12,28 +12,10 @@
 namespace paonav::hil {
 namespace {
 
-constexpr const char* kScenario = R"(
-name = "hil-flip"
-seed = 19
-[camera]
-pixel_noise = 3.0
-[motion]
-idle_s = 2.0
-calibration_poses = 8
-calibration_move_s = 0.8
-calibration_hold_s = 1.5
-transfer_s = 1.5
-registration_s = 3.0
-attach_s = 3.0
-reorientations = 10
-reorient_move_s = 1.0
-reorient_hold_s = 1.6
-reorient_min_deg = 2.0
-reorient_max_deg = 7.0
-marker_tilt_deg = 3.0
-marker_distance_m = 0.22
-end_s = 1.0
-)";
+const std::string kScenario = scenarioToml(
+    {.name = "hil-flip", .seed = 19, .reorientations = 10, .reorientHoldS = 1.6,
+     .motionExtra = "reorient_min_deg = 2.0\nreorient_max_deg = 7.0\nmarker_tilt_deg = 3.0\nmarker_distance_m = 0.22\n",
+     .tables = "[camera]\npixel_noise = 3.0\n"});
 
 TEST(HilFlip, NearFrontalViewsFlipPlainIppeButNotTheReportedAngles) {
   auto scenario = parseToml(kScenario, "flip.toml");

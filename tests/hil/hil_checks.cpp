@@ -2,8 +2,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 
 namespace paonav::hil {
+
+bool trackingLive(const v1::NavState& n) {
+  return n.live() && (n.mode() == v1::NAV_MODE_TRACKING_OPTICAL || n.mode() == v1::NAV_MODE_TRACKING_IMU_ONLY);
+}
 
 double scenarioSeconds(const LoopbackSystem& sys, const NavSample& s) {
   return nsToSec(s.nav.header().capture_time_ns() - sys.epoch());
@@ -53,6 +58,18 @@ SpanError spanError(const LoopbackSystem& sys, const std::vector<NavSample>& nav
                                          truth.radiographic.anteversionDeg));
   }
   return e;
+}
+
+std::string scenarioToml(const ShortWorkflow& w) {
+  std::ostringstream os;
+  os << "name = \"" << w.name << "\"\nseed = " << w.seed << "\n"
+     << "[motion]\nidle_s = 2.0\ncalibration_poses = " << w.calibrationPoses
+     << "\ncalibration_move_s = 0.8\ncalibration_hold_s = 1.5\ntransfer_s = 1.5\nregistration_s = 3.0\n"
+     << "attach_s = 3.0\nreorientations = " << w.reorientations << "\nreorient_move_s = 1.0\nreorient_hold_s = "
+     << w.reorientHoldS << "\nend_s = 1.0\n"
+     << w.motionExtra << "\n"
+     << w.tables << "\n";
+  return os.str();
 }
 
 void report(const std::string& test, const std::string& figures) {

@@ -14,28 +14,9 @@
 namespace paonav::hil {
 namespace {
 
-constexpr const char* kScenario = R"(
-name = "hil-network"
-seed = 17
-[motion]
-idle_s = 2.0
-calibration_poses = 8
-calibration_move_s = 0.8
-calibration_hold_s = 1.5
-transfer_s = 1.5
-registration_s = 3.0
-attach_s = 3.0
-reorientations = 8
-reorient_move_s = 1.0
-reorient_hold_s = 2.0
-end_s = 1.0
-)";
+const std::string kScenario = scenarioToml({.name = "hil-network", .seed = 17});
 
 const MonotonicClock& clk() { return MonotonicClock::instance(); }
-
-bool trackingLive(const v1::NavState& n) {
-  return n.live() && (n.mode() == v1::NAV_MODE_TRACKING_OPTICAL || n.mode() == v1::NAV_MODE_TRACKING_IMU_ONLY);
-}
 
 double resumedAfterMs(const LoopbackSystem& s, TimeNs since) {
   for (const NavSample& n : s.navBetween(since, clk().now()))

@@ -9,28 +9,10 @@
 namespace paonav::hil {
 namespace {
 
-constexpr const char* kScenario = R"(
-name = "hil-occlusion"
-seed = 11
-[imu]
-yaw_drift_deg_per_min = 1.0
-[motion]
-idle_s = 2.0
-calibration_poses = 8
-calibration_move_s = 0.8
-calibration_hold_s = 1.5
-transfer_s = 1.5
-registration_s = 3.0
-attach_s = 3.0
-reorientations = 8
-reorient_move_s = 1.0
-reorient_hold_s = 1.6
-end_s = 1.0
-[[occlusion]]
-phase = "reorient-move-3"
-end_phase = "reorient-6"
-fraction = 1.0
-)";
+const std::string kScenario = scenarioToml(
+    {.name = "hil-occlusion", .seed = 11, .reorientHoldS = 1.6,
+     .tables = "[imu]\nyaw_drift_deg_per_min = 1.0\n"
+               "[[occlusion]]\nphase = \"reorient-move-3\"\nend_phase = \"reorient-6\"\nfraction = 1.0\n"});
 
 TEST(HilOcclusion, ImuCarriesTheEstimateWithinTwoDegreesAndOpticalTrackingReturns) {
   HilOptions o;

@@ -12,22 +12,8 @@
 namespace paonav::hil {
 namespace {
 
-constexpr const char* kScenario = R"(
-name = "hil-workflow"
-seed = 7
-[motion]
-idle_s = 2.0
-calibration_poses = 12
-calibration_move_s = 0.8
-calibration_hold_s = 1.5
-transfer_s = 1.5
-registration_s = 3.0
-attach_s = 3.0
-reorientations = 20
-reorient_move_s = 1.0
-reorient_hold_s = 1.6
-end_s = 1.0
-)";
+const std::string kScenario = scenarioToml({.name = "hil-workflow", .seed = 7, .calibrationPoses = 12,
+                                             .reorientations = 20, .reorientHoldS = 1.6});
 
 TEST(HilWorkflow, CalibrationRegistrationAndTwentyReorientationsWithinOneDegree) {
   HilOptions o;
