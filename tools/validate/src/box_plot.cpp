@@ -44,7 +44,12 @@ void panel(cairo_t* cr, const BoxPlotData& d, const std::vector<BoxSeries>& seri
   // Frame, grid and zero line.
   cairo_set_source_rgb(cr, 0.85, 0.85, 0.85);
   cairo_set_line_width(cr, 1);
-  const double step = limit <= 1.0 ? 0.25 : (limit <= 3.0 ? 0.5 : 1.0);
+  // About five grid lines each side of zero.
+  double step = 0.25;
+  for (double s : {0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0}) {
+    step = s;
+    if (limit / s <= 5.0) break;
+  }
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
   for (double v = -limit; v <= limit + 1e-9; v += step) {
     cairo_move_to(cr, x0, yOf(v));

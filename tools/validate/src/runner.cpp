@@ -20,6 +20,7 @@ constexpr TimeNs kHostOffset = kNsPerSec;
 
 struct ModeRun {
   std::string name;
+  bool usesImu = true;
   std::unique_ptr<host::Pipeline> pipeline;
   std::optional<host::TrackingReference> reference;
 };
@@ -45,7 +46,7 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
     po.markerSizeM = scenario.spec().marker.sizeM;
     PAONAV_ASSIGN_OR_RETURN(po.fusion, host::parseFusionKind(m));
     PAONAV_ASSIGN_OR_RETURN(auto p, host::Pipeline::create(po));
-    runs.push_back({m, std::move(p), std::nullopt});
+    runs.push_back({m, po.fusion != host::FusionKind::kMarkerOnly, std::move(p), std::nullopt});
   }
   host::Pipeline& lead = *runs.front().pipeline;  // detection and IMU are the same in every mode
 
@@ -169,8 +170,10 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         m.truth = truth;
         m.reference = reference;
         const host::NavEstimate est = run.pipeline->estimate(tm + kHostOffset);
-        m.valid = est.valid;
         m.optical = est.optical;
+        // Without an IMU nothing carries the estimate through an occlusion:
+        // a marker-only system has no current value to show, so none is counted.
+        m.valid = est.valid && (run.usesImu || est.optical);
         if (est.valid) {
           auto ang = run.reference->angles(est.qCA);
           if (ang) m.measured = ang->radiographic;
