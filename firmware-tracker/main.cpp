@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
     int quality = 0;
     int64_t simEpoch = 0;
     bool version = false;
+    bool listCameras = false;
     app.add_option("--camera", camera,
                    "Frame source: libcamera[:ID] (first camera, or that libcamera id), sim (built-in scenario), "
                    "sim:SCENARIO_FILE (TOML) or images:PATH (directory of images or a video file) [sim]");
@@ -72,6 +73,7 @@ int main(int argc, char** argv) {
         ->check(CLI::NonNegativeNumber);
     app.add_option("--log-level", logLevel, "debug, info, warn, error or off [info]")
         ->check(CLI::IsMember({"debug", "info", "warn", "error", "off"}));
+    app.add_flag("--list-cameras", listCameras, "List the cameras libcamera sees (ids for --camera libcamera:ID) and exit");
     app.add_flag("--version", version, "Print the version and exit");
     try {
       app.parse(argc, argv);
@@ -84,6 +86,13 @@ int main(int argc, char** argv) {
       return 0;
     }
     log::setProgramName("paonav-tracker");
+    if (listCameras) {
+      auto cams = camera::listCameras();
+      if (!cams.ok()) return fail(cams.error().describe());
+      if (cams->empty()) std::printf("no cameras (libcamera %s)\n", camera::libcameraVersion().c_str());
+      for (const auto& c : *cams) std::printf("%s\n", c.c_str());
+      return 0;
+    }
 
     TrackerOptions options;
     if (!configFile.empty()) {

@@ -1,5 +1,7 @@
 #include "paonav/tracker/tracker_app.h"
 
+#include <time.h>
+
 #include <algorithm>
 
 #include "paonav/common/log.h"
@@ -9,6 +11,14 @@
 namespace paonav::tracker {
 namespace {
 constexpr const char* kLog = "tracker";
+
+// CPU time of the whole process (all threads), ms: the host or an operator
+// derives CPU use from two health reports.
+uint64_t processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<uint64_t>(ts.tv_sec) * 1000 + static_cast<uint64_t>(ts.tv_nsec) / 1'000'000;
+}
 constexpr int kWaitMs = 100;              // frame wait slice: how fast a stop is noticed
 constexpr int kMaxConsecutiveErrors = 50; // source errors in a row before giving up
 }  // namespace
@@ -78,6 +88,7 @@ void TrackerApp::maybePublishHealth(bool force) {
   c["source_errors"] = sourceErrors_;
   c["control_requests"] = control_->requests();
   c["control_errors"] = control_->errors();
+  c["cpu_time_ms"] = processCpuMs();
   if (Status s = streamer_.publishHealth(&h); !s.ok()) {
     PAONAV_LOG(kWarn, kLog) << s.error().describe();
   }

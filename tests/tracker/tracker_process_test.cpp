@@ -154,6 +154,7 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
 
   constexpr double kWindowS = 4.0;
   uint64_t frames = 0, lastSeq = 0, healths = 0;
+  std::optional<std::pair<double, uint64_t>> firstCpu, lastCpu;  // (uptime s, cpu ms)
   bool increasing = true;
   const TimeNs end = *first + secToNs(kWindowS);
   v1::CameraFrame f;
@@ -165,6 +166,9 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
       v1::DeviceHealth h;
       ASSERT_TRUE(h.ParseFromString((*m)->payload));
       EXPECT_EQ(h.header().device_id(), "tracker-test");
+      EXPECT_EQ(h.header().role(), v1::DEVICE_ROLE_TRACKER);
+      lastCpu = std::make_pair(h.uptime_s(), h.counters().at("cpu_time_ms"));
+      if (!firstCpu) firstCpu = lastCpu;
       ++healths;
       continue;
     }
@@ -183,7 +187,12 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
   EXPECT_TRUE(increasing);
   EXPECT_GE(healths, 3u);
   RecordProperty("received_fps", std::to_string(fps));
-  std::printf("received %.1f fps over %.0f s, last frame %zu bytes\n", fps, kWindowS, f.data().size());
+  double cpuPercent = 0;
+  if (firstCpu && lastCpu && lastCpu->first > firstCpu->first)
+    cpuPercent = 0.1 * static_cast<double>(lastCpu->second - firstCpu->second) / (lastCpu->first - firstCpu->first);
+  RecordProperty("cpu_percent", std::to_string(cpuPercent));
+  std::printf("received %.1f fps over %.0f s, last frame %zu bytes, tracker CPU %.0f %% of one core\n", fps,
+              kWindowS, f.data().size(), cpuPercent);
 
   // Clock probe on the control socket while streaming.
   auto req = Requester::connect(ctl);

@@ -287,20 +287,24 @@ void SceneRenderer::drawMarker(const Pose& tCA, const cv::Rect& box, const Textu
 
   mapX_.create(box.height, box.width, CV_32F);
   mapY_.create(box.height, box.width, CV_32F);
+  // Single precision is plenty here (texture coordinates < 2^12, error
+  // < 1e-3 texel) and lets the compiler vectorise the branch-free loop.
+  const auto f = [&](int row, int col) { return static_cast<float>(m(row, col)); };
+  const float m00 = f(0, 0), m01 = f(0, 1), m02 = f(0, 2), m10 = f(1, 0), m11 = f(1, 1), m12 = f(1, 2);
+  const float m20 = f(2, 0), m21 = f(2, 1), m22 = f(2, 2);
   for (int v = 0; v < box.height; ++v) {
     const float* rx = rayX_.ptr<float>(box.y + v) + box.x;
     const float* ry = rayY_.ptr<float>(box.y + v) + box.x;
     float* mx = mapX_.ptr<float>(v);
     float* my = mapY_.ptr<float>(v);
     for (int u = 0; u < box.width; ++u) {
-      const double x = rx[u], y = ry[u];
-      const double wz = m(2, 0) * x + m(2, 1) * y + m(2, 2);
-      if (wz <= 1e-12) {  // the ray meets the plane behind the camera
-        mx[u] = my[u] = -1e6f;
-        continue;
-      }
-      mx[u] = static_cast<float>((m(0, 0) * x + m(0, 1) * y + m(0, 2)) / wz);
-      my[u] = static_cast<float>((m(1, 0) * x + m(1, 1) * y + m(1, 2)) / wz);
+      const float x = rx[u], y = ry[u];
+      const float wz = m20 * x + m21 * y + m22;
+      // wz <= 0: the ray meets the plane behind the camera; sample nothing.
+      const bool front = wz > 1e-9f;
+      const float inv = 1.0f / (front ? wz : 1.0f);
+      mx[u] = front ? (m00 * x + m01 * y + m02) * inv : -1e6f;
+      my[u] = front ? (m10 * x + m11 * y + m12) * inv : -1e6f;
     }
   }
   cv::remap(level.premultiplied, patch_, mapX_, mapY_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0, 0));
