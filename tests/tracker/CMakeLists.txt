@@ -11,5 +11,5 @@ endif()
 if(TARGET paonav_tracker_sim)
   paonav_add_test(NAME tracker_sim_tests LABEL unit
     SOURCES scene_renderer_test.cpp sim_source_test.cpp image_source_test.cpp
-    LIBS paonav::tracker paonav::tracker_sim opencv_aruco opencv_imgproc opencv_imgcodecs)
+    LIBS paonav::tracker paonav::tracker_sim opencv_aruco opencv_imgproc opencv_imgcodecs opencv_videoio)
 endif()

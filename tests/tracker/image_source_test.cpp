@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <filesystem>
 #include <string>
@@ -85,6 +86,35 @@ TEST_F(ImageSourceTest, ResizesToTheConfiguredSizeWhenAsked) {
   ASSERT_TRUE(f.ok() && f->has_value());
   EXPECT_EQ((**f).width, 32);
   EXPECT_EQ((**f).height, 24);
+}
+
+TEST(ImageSourceVideoTest, ReplaysAVideoFileAsGray8) {
+  // OpenCV's built-in MJPEG writer/reader: no codec packages needed.
+  const fs::path file = fs::temp_directory_path() / ("paonav-video-" + std::to_string(::getpid()) + ".avi");
+  {
+    cv::VideoWriter w(file.string(), cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30,
+                      cv::Size(64, 48), true);
+    ASSERT_TRUE(w.isOpened());
+    for (int i = 0; i < 4; ++i) w.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * i, 40 * i, 40 * i)));
+  }
+  ManualClock clock;
+  SourceConfig c;
+  c.fps = 30;
+  auto src = createImageSource(file.string(), c, {}, clock);
+  ASSERT_TRUE(src.ok()) << src.error().describe();
+  ASSERT_TRUE((*src)->start().ok());
+  int frames = 0;
+  for (;;) {
+    auto f = (*src)->next(1000);
+    if (!f.ok()) break;
+    ASSERT_TRUE(f->has_value());
+    EXPECT_EQ((**f).width, 64);
+    EXPECT_NEAR((**f).data[64 * 24 + 32], 40 * frames, 4);  // JPEG-coded gray
+    ++frames;
+  }
+  EXPECT_EQ(frames, 4);
+  EXPECT_TRUE((*src)->finished());
+  fs::remove(file);
 }
 
 TEST(ImageSourceErrorsTest, MissingPathsAndEmptyDirectoriesAreNotFound) {

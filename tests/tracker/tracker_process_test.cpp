@@ -116,6 +116,63 @@ TEST(TrackerProcessTest, WithoutACameraExitsQuicklyWithAClearMessage) {
   EXPECT_NE(out.find("saw"), std::string::npos) << out;  // says what it saw
 }
 
+TEST(TrackerProcessTest, CommandLineFlagsOverrideTheConfigFile) {
+  // The shipped config says camera.source = "sim"; --camera libcamera wins,
+  // so on this camera-less machine the program must report no camera.
+  Child child({"--config", std::string(PAONAV_SOURCE_DIR) + "/deploy/config/tracker.toml", "--camera", "libcamera",
+               "--publish", "tcp://127.0.0.1:" + std::to_string(freePort()), "--control",
+               "tcp://127.0.0.1:" + std::to_string(freePort())});
+  const auto status = child.wait(10'000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_NE(WEXITSTATUS(*status), 0);
+  EXPECT_NE(child.output().find("no camera found"), std::string::npos) << child.output();
+}
+
+TEST(TrackerProcessTest, ABadConfigFileNamesTheKey) {
+  char path[] = "/tmp/paonav-tracker-conf-XXXXXX";
+  const int fd = mkstemp(path);
+  const std::string text = "[camera]\nfsp = 60\n";
+  ASSERT_EQ(write(fd, text.data(), text.size()), static_cast<ssize_t>(text.size()));
+  close(fd);
+  Child child({"--config", path});
+  const auto status = child.wait(5000);
+  unlink(path);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_NE(WEXITSTATUS(*status), 0);
+  EXPECT_NE(child.output().find("camera.fsp"), std::string::npos) << child.output();
+}
+
+TEST(TrackerProcessTest, StreamsRawGray8FramesWithPackedRows) {
+  const std::string pub = "tcp://127.0.0.1:" + std::to_string(freePort());
+  Child child({"--camera", "sim", "--fps", "30", "--size", "320x240", "--encoding", "raw", "--publish", pub,
+               "--control", "tcp://127.0.0.1:" + std::to_string(freePort())});
+  auto sub = Subscriber::connect({pub}, {"frame"}, videoSocketOptions());
+  ASSERT_TRUE(sub.ok());
+  const Clock& clock = MonotonicClock::instance();
+  const TimeNs deadline = clock.now() + secToNs(15);
+  int frames = 0;
+  while (frames < 5 && clock.now() < deadline) {
+    auto m = sub->receive(200);
+    ASSERT_TRUE(m.ok());
+    if (!m->has_value()) continue;
+    v1::CameraFrame f;
+    ASSERT_TRUE(f.ParseFromString((*m)->payload));
+    EXPECT_EQ(f.encoding(), v1::PIXEL_ENCODING_GRAY8);
+    EXPECT_EQ(f.width(), 320u);
+    EXPECT_EQ(f.height(), 240u);
+    EXPECT_EQ(f.stride(), 320u);
+    EXPECT_EQ(f.data().size(), 320u * 240u);
+    EXPECT_EQ(f.jpeg_quality(), 0u);
+    EXPECT_EQ(f.frame_duration_us(), 33333u);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 5) << child.output();
+  child.signal(SIGINT);
+  const auto status = child.wait(5000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+}
+
 TEST(TrackerProcessTest, RejectsBadArgumentsWithAnError) {
   Child child({"--camera", "webcam"});
   const auto status = child.wait(5000);

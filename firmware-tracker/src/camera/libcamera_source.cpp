@@ -10,6 +10,7 @@
 #include <libcamera/stream.h>
 #include <libcamera/version.h>
 #include <sys/mman.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -110,6 +111,20 @@ void setIdentityOrientation(lc::CameraConfiguration& config) {
 #else
   config.transform = lc::Transform::Identity;
 #endif
+}
+
+// libcamera documents SensorTimestamp as CLOCK_BOOTTIME while its V4L2
+// pipelines pass the driver's CLOCK_MONOTONIC buffer time through; the two
+// differ only by time spent in suspend. Map whichever it is to MONOTONIC.
+TimeNs sensorTimeToMonotonic(TimeNs ts) {
+  timespec mono{}, boot{};
+  clock_gettime(CLOCK_MONOTONIC, &mono);
+  clock_gettime(CLOCK_BOOTTIME, &boot);
+  const TimeNs m = mono.tv_sec * kNsPerSec + mono.tv_nsec;
+  const TimeNs b = boot.tv_sec * kNsPerSec + boot.tv_nsec;
+  const TimeNs suspended = b - m;
+  if (suspended > 10 * kNsPerMs && std::llabs(ts - b) < std::llabs(ts - m)) return ts - suspended;
+  return ts;
 }
 
 // Shared between the source and the frame holders it hands out, so a frame
@@ -226,7 +241,7 @@ class LibcameraSource final : public FrameSource {
     f.index = md.sequence;
     const lc::ControlList& meta = req->metadata();
     const auto ts = meta.get(lc::controls::SensorTimestamp);
-    f.captureTimeNs = ts ? static_cast<TimeNs>(*ts) : static_cast<TimeNs>(md.timestamp);
+    f.captureTimeNs = sensorTimeToMonotonic(ts ? static_cast<TimeNs>(*ts) : static_cast<TimeNs>(md.timestamp));
     if (auto e = meta.get(lc::controls::ExposureTime)) f.exposureUs = static_cast<uint32_t>(*e);
     if (auto g = meta.get(lc::controls::AnalogueGain)) f.analogueGain = *g;
     if (auto g = meta.get(lc::controls::DigitalGain)) f.digitalGain = *g;
