@@ -94,6 +94,31 @@ void BM_ScenarioStreamRate(benchmark::State& state) {
 BENCHMARK(BM_ScenarioStreamRate)->Arg(60)->Arg(65)->Arg(70)->Arg(75)->Iterations(1)->Unit(benchmark::kMillisecond);
 #endif
 
+#if PAONAV_TRACKER_SIM
+// One frame of the simulated tracker's loop, as paonav-tracker runs it:
+// render, JPEG at the default quality, CameraFrame serialization.
+void BM_SimulatedTrackerFrame(benchmark::State& state) {
+  const auto scenario = paonav::Scenario::builtIn();
+  auto renderer = paonav::tracker::sim::SceneRenderer::create(scenario, 1280, 720);
+  auto encoder = JpegEncoder::create();
+  std::string jpeg, wire;
+  paonav::v1::CameraFrame msg;
+  uint64_t k = 0;
+  for (auto _ : state) {
+    const auto f = renderer->render(scenario.trackingStart() + static_cast<paonav::TimeNs>(k) * 16'666'667, k);
+    const GrayView view{f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step[0])};
+    if (!encoder->encode(view, paonav::tracker::kDefaultJpegQuality, &jpeg).ok()) state.SkipWithError("encode");
+    msg.mutable_data()->swap(jpeg);
+    msg.SerializeToString(&wire);
+    msg.mutable_data()->swap(jpeg);
+    benchmark::DoNotOptimize(wire.data());
+    ++k;
+  }
+  state.counters["fps_one_core"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SimulatedTrackerFrame)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
+#endif
+
 void BM_RawPack(benchmark::State& state) {
   const TestImage& img = testImage();
   const GrayView view{reinterpret_cast<const uint8_t*>(img.pixels.data()), img.width, img.height, img.width};

@@ -16,7 +16,10 @@
 // a remap of the marker's bounding box and a saturating noise add.
 //
 // Deterministic: the same (scenario seed, pose, options, frameIndex) gives
-// the same image bit for bit.
+// the same image bit for bit, whatever was rendered before.
+//
+// Not thread-safe: render() reuses work buffers. Use one renderer per thread
+// (construction costs ~50 ms at 1280x720; most of it is the ray table).
 
 #include <opencv2/core.hpp>
 
