@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
     bool listCameras = false;
     app.add_option("--camera", camera,
                    "Frame source: libcamera[:ID] (first camera, or that libcamera id), sim (built-in scenario), "
-                   "sim:SCENARIO_FILE (TOML) or images:PATH (directory of images or a video file) [sim]");
+                   "sim:SCENARIO_FILE (TOML) or images:PATH (directory of images or a video file) [libcamera]");
     app.add_option("--size", size, "Frame size WIDTHxHEIGHT [1280x720]");
     app.add_option("--fps", fps, "Frame rate, frames per second [30]")->check(CLI::Range(1.0, 240.0));
     app.add_option("--encoding", encoding, "Wire encoding: jpeg (TurboJPEG, grayscale) or raw (GRAY8) [jpeg]")

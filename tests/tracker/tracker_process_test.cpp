@@ -116,11 +116,30 @@ TEST(TrackerProcessTest, WithoutACameraExitsQuicklyWithAClearMessage) {
   EXPECT_NE(out.find("saw"), std::string::npos) << out;  // says what it saw
 }
 
+// Writes a config file for one test; removed with the object.
+class TempConfig {
+ public:
+  explicit TempConfig(const std::string& text) {
+    char p[] = "/tmp/paonav-tracker-conf-XXXXXX";
+    const int fd = mkstemp(p);
+    path_ = p;
+    if (write(fd, text.data(), text.size()) != static_cast<ssize_t>(text.size())) path_.clear();
+    close(fd);
+  }
+  ~TempConfig() { unlink(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 TEST(TrackerProcessTest, CommandLineFlagsOverrideTheConfigFile) {
-  // The shipped config says camera.source = "sim"; --camera libcamera wins,
-  // so on this camera-less machine the program must report no camera.
-  Child child({"--config", std::string(PAONAV_SOURCE_DIR) + "/deploy/config/tracker.toml", "--camera", "libcamera",
-               "--publish", "tcp://127.0.0.1:" + std::to_string(freePort()), "--control",
+  // The file asks for the simulation; --camera libcamera wins, so on this
+  // camera-less machine the program must report no camera.
+  TempConfig config("[camera]\nsource = \"sim\"\nfps = 60\n");
+  ASSERT_FALSE(config.path().empty());
+  Child child({"--config", config.path(), "--camera", "libcamera", "--publish",
+               "tcp://127.0.0.1:" + std::to_string(freePort()), "--control",
                "tcp://127.0.0.1:" + std::to_string(freePort())});
   const auto status = child.wait(10'000);
   ASSERT_TRUE(status.has_value());
@@ -129,14 +148,10 @@ TEST(TrackerProcessTest, CommandLineFlagsOverrideTheConfigFile) {
 }
 
 TEST(TrackerProcessTest, ABadConfigFileNamesTheKey) {
-  char path[] = "/tmp/paonav-tracker-conf-XXXXXX";
-  const int fd = mkstemp(path);
-  const std::string text = "[camera]\nfsp = 60\n";
-  ASSERT_EQ(write(fd, text.data(), text.size()), static_cast<ssize_t>(text.size()));
-  close(fd);
-  Child child({"--config", path});
+  TempConfig config("[camera]\nfsp = 60\n");
+  ASSERT_FALSE(config.path().empty());
+  Child child({"--config", config.path()});
   const auto status = child.wait(5000);
-  unlink(path);
   ASSERT_TRUE(status.has_value());
   EXPECT_NE(WEXITSTATUS(*status), 0);
   EXPECT_NE(child.output().find("camera.fsp"), std::string::npos) << child.output();

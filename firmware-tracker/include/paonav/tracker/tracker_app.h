@@ -16,8 +16,9 @@
 namespace paonav::tracker {
 
 struct TrackerOptions {
-  // libcamera[:ID] | sim | sim:SCENARIO_FILE | images:PATH
-  std::string camera = "sim";
+  // libcamera[:ID] | sim | sim:SCENARIO_FILE | images:PATH. The firmware's
+  // default is its hardware; the simulation is always asked for explicitly.
+  std::string camera = "libcamera";
   SourceConfig source;
   Encoding encoding = Encoding::kJpeg;
   int jpegQuality = kDefaultJpegQuality;
