@@ -106,26 +106,38 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<PoseCase>& i) { return std::string(i.param.name); });
 
 // The renderer's own accuracy, free of any detector's bias: the sub-pixel
-// position of a vertical edge of the black square from the integrated
-// intensity across it (exact for any symmetric blur) matches the projection.
-TEST(SceneRendererTest, EdgesAreRenderedWhereTheProjectionPutsThem) {
-  const Scenario scenario = Scenario::builtIn();
+// position of the black square's left edge, from the integrated intensity
+// across it along one row (exact for any symmetric blur), matches the
+// projection of the edge's midpoint, with and without lens distortion.
+class RenderedEdgeTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RenderedEdgeTest, EdgesAreRenderedWhereTheProjectionPutsThem) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.intrinsics.dist = GetParam() ? std::array<double, 5>{-0.12, 0.06, 0.0008, -0.0005, -0.01}
+                                           : std::array<double, 5>{0, 0, 0, 0, 0};
+  const Scenario scenario = *Scenario::fromSpec(spec);
   auto renderer = SceneRenderer::create(scenario, 1280, 720);
   ASSERT_TRUE(renderer.ok());
   RenderOptions o = renderer->nominalOptions();
   o.noiseSigma = 0;
-  const double paper = scenario.spec().camera.paperGray, ink = scenario.spec().camera.inkGray;
+  const double paper = spec.camera.paperGray, ink = spec.camera.inkGray;
+  const double h = spec.marker.sizeM / 2;
   for (double x : {0.0005, 0.00123, -0.0031})
     for (double z : {0.16, 0.2337, 0.3}) {
-      const RenderedFrame f = renderer->render(facingPose(x, 0.0, z, 0, 0), o, 0);
-      const int row = static_cast<int>(std::lround(0.5 * (f.corners[0].y() + f.corners[3].y())));
-      const double left = f.corners[0].x();
-      const int u0 = static_cast<int>(std::floor(left)) - 8;
+      const Pose pose = facingPose(x, 0.0, z, 0, 0);
+      const RenderedFrame f = renderer->render(pose, o, 0);
+      const auto mid = renderer->intrinsics().project(pose.apply(Vec3(-h, 0, 0)));
+      ASSERT_TRUE(mid.has_value());
+      const int row = static_cast<int>(std::lround(mid->y()));
+      const int u0 = static_cast<int>(std::floor(mid->x())) - 8;
       double paperShare = 0;
       for (int u = u0; u <= u0 + 16; ++u) paperShare += (f.image.at<uchar>(row, u) - ink) / (paper - ink);
-      EXPECT_NEAR(u0 - 0.5 + paperShare, left, 0.05) << "x " << x << " z " << z;
+      EXPECT_NEAR(u0 - 0.5 + paperShare, mid->x(), 0.05) << "x " << x << " z " << z;
     }
 }
+
+INSTANTIATE_TEST_SUITE_P(Lenses, RenderedEdgeTest, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& i) { return i.param ? "distorted" : "pinhole"; });
 
 TEST(SceneRendererTest, ScenarioRenderFindsTheMarkerAtTrackingStart) {
   const Scenario scenario = Scenario::builtIn();
