@@ -1,6 +1,185 @@
 #!/usr/bin/env bash
-# The demo: runs whatever part of the pipeline is built, on simulated devices.
+# The paonav demo (tools/dev demo): the whole system on the simulated scenario.
+#
+#   tools/demo.sh BUILD_DIR [--scenario FILE] [--size WxH] [--encoding jpeg|raw]
+#                           [--fusion mekf|paper] [--keep]
+#
+# Starts paonav-tracker (simulated camera), paonav-marker (simulated BNO055 and
+# GPIO) and paonavd on free loopback ports with a generated config and a
+# temporary state directory, all on one timeline (--sim-epoch a few seconds
+# ahead). Then it drives the surgical workflow through the `paonav` CLI at the
+# scenario's phase times: calibrate during the calibration poses, register
+# during `registration`, track during `attach`; shows the live angles beside
+# the ground truth and, at the scenario's end, prints the summary (mean
+# absolute and maximum error of radiographic inclination and anteversion
+# against the truth while live, time in each mode) and exits 0.
+#
+# Ctrl-C stops everything at any time; the children never outlive the demo
+# (they are stopped on exit and get SIGTERM if the demo itself dies).
 set -euo pipefail
-build="$1"; shift || true
-echo "paonav demo: the programs are not built yet; nothing to run." >&2
-exit 1
+
+die() { printf 'paonav demo: %s\n' "$*" >&2; exit 1; }
+say() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }
+
+[ $# -ge 1 ] || die "usage: tools/demo.sh BUILD_DIR [--scenario FILE] [--size WxH] [--encoding jpeg|raw] [--fusion F] [--keep]"
+build="$(cd "$1" && pwd)" || die "no build directory $1"
+shift
+scenario="" size="1280x720" encoding="jpeg" fusion="mekf" keep=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) scenario="$(realpath "$2")"; shift 2 ;;
+    --size) size="$2"; shift 2 ;;
+    --encoding) encoding="$2"; shift 2 ;;
+    --fusion) fusion="$2"; shift 2 ;;
+    --keep) keep=1; shift ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) die "unknown option $1 (see --help)" ;;
+  esac
+done
+
+tracker_bin="$build/firmware-tracker/paonav-tracker"
+marker_bin="$build/firmware-marker/paonav-marker"
+daemon_bin="$build/host/daemon/paonavd"
+cli_bin="$build/tools/cli/paonav"
+scen_bin="$build/tools/scenario/paonav-scenario"
+missing=()
+for b in "$tracker_bin" "$marker_bin" "$daemon_bin" "$cli_bin" "$scen_bin"; do
+  [ -x "$b" ] || missing+=("${b#"$build"/}")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  die "cannot run: not built in $build: ${missing[*]}"
+fi
+command -v python3 >/dev/null || die "python3 is needed to read the scenario's phase times"
+
+work="$(mktemp -d -t paonav-demo.XXXXXX)"
+pids=()
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  local p
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$p" 2>/dev/null || true
+    wait "$p" 2>/dev/null || true
+  done
+  if [ $keep -eq 1 ] || [ $rc -ne 0 ]; then
+    printf 'paonav demo: logs and state kept in %s\n' "$work" >&2
+  else
+    rm -rf "$work"
+  fi
+  exit $rc
+}
+trap cleanup EXIT
+trap 'printf "\npaonav demo: interrupted, stopping\n" >&2; exit 130' INT TERM
+
+# Children die with the demo even if it is killed hard (PR_SET_PDEATHSIG).
+spawn() {
+  local log="$1"; shift
+  if command -v setpriv >/dev/null; then
+    setpriv --pdeathsig TERM -- "$@" >"$log" 2>&1 &
+  else
+    "$@" >"$log" 2>&1 &
+  fi
+  pids+=($!)
+}
+
+free_ports() {
+  python3 - "$1" <<'PY'
+import socket, sys
+socks = []
+for _ in range(int(sys.argv[1])):
+    s = socket.socket(); s.bind(("127.0.0.1", 0)); socks.append(s)
+print(" ".join(str(s.getsockname()[1]) for s in socks))
+PY
+}
+read -r p_frame p_tctl p_imu p_mctl p_nav p_cmd < <(free_ports 6)
+
+scen_args=()
+sim="sim"
+if [ -n "$scenario" ]; then scen_args=(--scenario "$scenario"); sim="sim:$scenario"; fi
+"$scen_bin" "${scen_args[@]}" phases --json >"$work/phases.json" || die "cannot read the scenario"
+"$scen_bin" "${scen_args[@]}" intrinsics --size "$size" --out "$work/camera.yaml" || die "cannot write the intrinsics"
+json() { python3 -c "import json,sys; d=json.load(open('$work/phases.json')); $1"; }
+duration=$(json 'print(d["duration_s"])')
+t0=$(json 'print(d["tracking_start_s"])')
+cal_start=$(json 'print(min(p["start_s"] for p in d["phases"] if p["kind"].startswith("calibration")))')
+cal_end=$(json 'print(max(p["end_s"] for p in d["phases"] if p["kind"].startswith("calibration")))')
+reg_start=$(json 'print([p for p in d["phases"] if p["kind"]=="registration"][0]["start_s"])')
+reg_end=$(json 'print([p for p in d["phases"] if p["kind"]=="registration"][0]["end_s"])')
+"$scen_bin" "${scen_args[@]}" truth --at-s "$t0" --json >"$work/truth-t0.json"
+read -r side native_ri native_ra < <(python3 -c "
+import json; d=json.load(open('$work/truth-t0.json'))
+print(d['side'], d['radiographic']['inclination_deg'], d['radiographic']['anteversion_deg'])")
+
+cat >"$work/paonavd.toml" <<EOF
+# generated by tools/demo.sh
+[tracker]
+endpoint = "tcp://127.0.0.1:$p_frame"
+control = "tcp://127.0.0.1:$p_tctl"
+[marker]
+endpoint = "tcp://127.0.0.1:$p_imu"
+control = "tcp://127.0.0.1:$p_mctl"
+[publish]
+nav = "tcp://127.0.0.1:$p_nav"
+command = "tcp://127.0.0.1:$p_cmd"
+[state]
+dir = "$work/state"
+[camera]
+intrinsics = "$work/camera.yaml"
+[fusion]
+filter = "$fusion"
+[plan]
+side = "$side"
+native_inclination_deg = $native_ri
+native_anteversion_deg = $native_ra
+EOF
+
+epoch=$("$scen_bin" epoch --in-s 4)
+cli=("$cli_bin" --host 127.0.0.1 --nav-port "$p_nav" --command-port "$p_cmd" --timeout-ms 3000)
+scenario_now() { python3 -c "import time; print((time.monotonic_ns() - $epoch) / 1e9)"; }
+wait_until() {  # scenario seconds
+  local d
+  d=$(python3 -c "import time; print(max(0.0, $1 - (time.monotonic_ns() - $epoch) / 1e9))")
+  sleep "$d"
+}
+check_alive() {
+  local p
+  for p in "${pids[@]}"; do
+    kill -0 "$p" 2>/dev/null || { tail -n 20 "$work"/*.log >&2; die "a program exited early (logs above)"; }
+  done
+}
+
+say "scenario ${scenario:-built-in}: ${duration} s; calibration ${cal_start}-${cal_end} s, registration ${reg_start}-${reg_end} s, t0 ${t0} s"
+say "starting paonav-tracker (sim camera $size $encoding), paonav-marker (sim BNO055), paonavd ($fusion) in $work"
+spawn "$work/tracker.log" "$tracker_bin" --camera "$sim" --size "$size" --fps 30 --encoding "$encoding" \
+  --publish "tcp://127.0.0.1:$p_frame" --control "tcp://127.0.0.1:$p_tctl" --sim-epoch "$epoch" --device-id tracker-01
+spawn "$work/marker.log" "$marker_bin" --i2c "$sim" --gpio sim --publish "tcp://127.0.0.1:$p_imu" \
+  --control "tcp://127.0.0.1:$p_mctl" --sim-epoch "$epoch" --device-id marker-07
+spawn "$work/paonavd.log" "$daemon_bin" --config "$work/paonavd.toml" --log-level info
+sleep 1
+check_alive
+"${cli[@]}" status >/dev/null || die "paonavd does not answer (log: $work/paonavd.log)"
+
+wait_until 0
+say "1/3 calibration: the hand-held marker is shown to the camera in $(json 'print(sum(1 for p in d["phases"] if p["kind"]=="calibration-hold"))') still poses"
+wait_until "$cal_start"
+max_s=$(python3 -c "print(max(1.0, $cal_end - (__import__('time').monotonic_ns() - $epoch) / 1e9))")
+if ! "${cli[@]}" calibrate --max-s "$max_s" --min-pairs 6; then
+  check_alive
+  die "calibration failed (daemon log: $work/paonavd.log)"
+fi
+
+say "2/3 APP registration: the marker rests on the registration device"
+wait_until "$(python3 -c "print($reg_start + min(3.0, ($reg_end - $reg_start) * 0.7))")"
+"${cli[@]}" register --window-s 1.5 || die "registration failed (daemon log: $work/paonavd.log)"
+
+say "3/3 tracking: marker on the fragment, t0"
+wait_until "$t0"
+"${cli[@]}" track || die "tracking did not start (daemon log: $work/paonavd.log)"
+
+say "live angles beside the ground truth until the scenario ends ($(python3 -c "print(round($duration - ($t0), 1))") s)"
+"${cli[@]}" watch --truth "$sim" --sim-epoch "$epoch" --until-scenario-end --rate-hz 10
+check_alive
+"${cli[@]}" status || true
+say "demo complete"

@@ -295,6 +295,18 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
     ++counters_.framesRejected;
     return;
   }
+  // Content checks first: a frame that lies about itself must not move the
+  // link's sequence or liveness.
+  const bool jpeg = f.encoding() == v1::PIXEL_ENCODING_JPEG;
+  if (!jpeg) {
+    const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
+    if (f.encoding() != v1::PIXEL_ENCODING_GRAY8 || f.width() == 0 || f.height() == 0 || f.stride() < f.width() ||
+        f.data().size() != need) {
+      trackerLink_.reject();
+      ++counters_.framesRejected;
+      return;
+    }
+  }
   const auto verdict = trackerLink_.observe("frame", f.header(), now, true);
   if (verdict == LinkVerdict::kRejected) {
     ++counters_.framesRejected;
@@ -313,7 +325,7 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   const auto wallStart = std::chrono::steady_clock::now();
   host::FrameInput in;
   in.t = t;
-  if (f.encoding() == v1::PIXEL_ENCODING_JPEG) {
+  if (jpeg) {
     if (auto st = jpeg_.decode(f.data(), &image_); !st.ok()) {
       trackerLink_.reject();
       ++counters_.framesRejected;
@@ -326,19 +338,9 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
       return;
     }
     in.image = {image_.pixels.data(), image_.width, image_.height, image_.stride};
-  } else if (f.encoding() == v1::PIXEL_ENCODING_GRAY8) {
-    const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
-    if (f.width() == 0 || f.height() == 0 || f.stride() < f.width() || f.data().size() != need) {
-      trackerLink_.reject();
-      ++counters_.framesRejected;
-      return;
-    }
+  } else {
     in.image = {reinterpret_cast<const uint8_t*>(f.data().data()), static_cast<int>(f.width()),
                 static_cast<int>(f.height()), static_cast<int>(f.stride())};
-  } else {
-    trackerLink_.reject();
-    ++counters_.framesRejected;
-    return;
   }
   const auto& intr = pipeline_->options().intrinsics;
   if (in.image.width != intr.width || in.image.height != intr.height) {

@@ -1,0 +1,338 @@
+// paonavd end to end on real sockets with the real host::Pipeline: staleness,
+// malformed and oversized device messages, commands, the CLI against a
+// running daemon, and resume after a kill.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <future>
+#include <thread>
+
+#include "paonav/common/atomic_file.h"
+#include "paonav/common/proto_util.h"
+#include "paonav/daemon/daemon.h"
+#include "paonav/daemon/state_store.h"
+#include "paonav/host/tracking/tracking_reference.h"
+#include "paonav/v1/command.pb.h"
+#include "paonav/v1/nav.pb.h"
+#include "paonav/testing/child_process.h"
+#include "test_support.h"
+
+namespace paonav::daemon {
+namespace {
+
+using namespace test;
+constexpr int kW = 320, kH = 180;
+
+const std::string kPaonavd = std::string(PAONAV_BINARY_DIR) + "/host/daemon/paonavd";
+const std::string kCli = std::string(PAONAV_BINARY_DIR) + "/tools/cli/paonav";
+
+class RunningDaemon : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    devices_ = std::make_unique<FakeDevices>(kW, kH);
+    DaemonConfig c;
+    c.tracker = {devices_->trackerEndpoint(), ""};
+    c.marker = {devices_->markerEndpoint(), ""};
+    c.navEndpoint = "tcp://127.0.0.1:*";
+    c.commandEndpoint = "tcp://127.0.0.1:*";
+    c.stateDir = dir_ / "state";
+    c.intrinsicsFile = writeIntrinsics(dir_, kW, kH);
+    c.staleTimeoutMs = 150;
+    c.maxFrameBytes = 200 * 1024;
+    auto d = Daemon::create(c);
+    ASSERT_TRUE(d.ok()) << d.error().describe();
+    daemon_ = std::move(d).value();
+    thread_ = std::thread([this] { (void)daemon_->run(&stop_); });
+    nav_.emplace(Subscriber::connect({daemon_->navEndpoint()}, {"nav"}).value());
+    req_.emplace(Requester::connect(daemon_->commandEndpoint()).value());
+  }
+  void TearDown() override {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    daemon_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+
+  // Pumps the fake devices and reads nav until pred holds (or the deadline).
+  std::optional<v1::NavState> pumpUntil(const std::function<bool(const v1::NavState&)>& pred, double seconds = 5.0) {
+    const TimeNs end = MonotonicClock::instance().now() + secToNs(seconds);
+    while (MonotonicClock::instance().now() < end) {
+      devices_->step();
+      auto m = nav_->receive(2);
+      if (!m.ok() || !*m) continue;
+      v1::NavState n;
+      if (!n.ParseFromString((*m)->payload)) continue;
+      if (pred(n)) return n;
+    }
+    return std::nullopt;
+  }
+  v1::CommandReply command(const std::function<void(v1::Command*)>& fill) {
+    v1::Command c;
+    fill(&c);
+    auto r = req_->request(c.SerializeAsString(), 3000);
+    EXPECT_TRUE(r.ok());
+    v1::CommandReply reply;
+    if (r.ok()) EXPECT_TRUE(reply.ParseFromString(*r));
+    return reply;
+  }
+  v1::StatusReply status() { return command([](v1::Command* c) { c->mutable_status(); }).status(); }
+
+  // Runs the CLI on a thread while the devices keep publishing; returns exit code and stdout+stderr.
+  std::pair<int, std::string> cli(const std::string& args) {
+    const auto out = dir_ / "cli.out";
+    const std::string cmd = kCli + " --command-port " + std::to_string(portOf(daemon_->commandEndpoint())) +
+                            " --nav-port " + std::to_string(portOf(daemon_->navEndpoint())) + " " + args + " >" +
+                            out.string() + " 2>&1";
+    auto f = std::async(std::launch::async, [cmd] { return std::system(cmd.c_str()); });
+    while (f.wait_for(std::chrono::milliseconds(1)) != std::future_status::ready) {
+      devices_->step();
+      (void)nav_->receive(0);
+    }
+    const int st = f.get();
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, readFile(out).valueOr("")};
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<FakeDevices> devices_;
+  std::unique_ptr<Daemon> daemon_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::optional<Subscriber> nav_;
+  std::optional<Requester> req_;
+};
+
+TEST_F(RunningDaemon, WithBothDevicesAliveItWaitsForCalibration) {
+  auto n = pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; });
+  ASSERT_TRUE(n.has_value());
+  EXPECT_FALSE(n->live());
+  EXPECT_TRUE(n->marker().connected());
+  EXPECT_TRUE(n->tracker().connected());
+  EXPECT_EQ(n->marker().device_id(), "marker-07");
+  EXPECT_EQ(n->header().role(), v1::DEVICE_ROLE_HOST);
+}
+
+TEST_F(RunningDaemon, ASilentMarkerMakesTheOutputStaleWithin200Ms) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  devices_->imuOn = false;  // the marker goes silent; the tracker keeps streaming
+  const TimeNs lastImu = devices_->lastImuSent;
+  auto n = pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_STALE; }, 2.0);
+  ASSERT_TRUE(n.has_value());
+  EXPECT_FALSE(n->live());
+  EXPECT_NE(n->reason().find("marker"), std::string::npos) << n->reason();
+  EXPECT_EQ(n->reason().find("tracker"), std::string::npos) << n->reason();
+  EXPECT_FALSE(n->marker().connected());
+  // The requirement: STALE within 200 ms of the loss (daemon's publish time, same clock).
+  EXPECT_LE(nsToMs(n->header().publish_time_ns() - lastImu), 200.0);
+  // And it recovers when the marker comes back.
+  devices_->imuOn = true;
+  EXPECT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+}
+
+TEST_F(RunningDaemon, MalformedAndOversizedDeviceMessagesAreDroppedAndCounted) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  const auto before = status();
+  auto& marker = devices_->marker();
+  (void)marker.publish("imu", std::string("\xff\xff\xff garbage", 12));
+  (void)marker.publish("imu", std::string(10000, '\x0a'));  // larger than input.max_imu_bytes
+  v1::ImuSample bad;
+  bad.mutable_header()->set_device_id("marker-07");
+  bad.mutable_header()->set_session_id(42);
+  bad.mutable_header()->set_sequence(1u << 30);
+  toProto(Quat(2, 0, 0, 0), bad.mutable_q_r_i());  // not a unit quaternion
+  (void)marker.publish("imu", bad);
+  v1::CameraFrame huge;
+  huge.set_width(kW);
+  huge.set_height(kH);
+  huge.set_stride(kW);
+  huge.set_encoding(v1::PIXEL_ENCODING_GRAY8);
+  huge.set_data(std::string(300 * 1024, '\0'));  // larger than input.max_frame_bytes
+  // Frames are drained to the newest: inject each bad frame alone.
+  devices_->framesOn = false;
+  (void)devices_->tracker().publish("frame", huge);
+  pumpUntil([](const v1::NavState&) { return false; }, 0.05);
+  v1::CameraFrame lying;  // says 320x180 GRAY8 but carries 10 bytes
+  lying.mutable_header()->set_device_id("tracker-01");
+  lying.mutable_header()->set_session_id(42);
+  lying.mutable_header()->set_sequence(1u << 30);
+  lying.set_width(kW);
+  lying.set_height(kH);
+  lying.set_stride(kW);
+  lying.set_encoding(v1::PIXEL_ENCODING_GRAY8);
+  lying.set_data("0123456789");
+  (void)devices_->tracker().publish("frame", lying);
+  pumpUntil([](const v1::NavState&) { return false; }, 0.05);
+  devices_->framesOn = true;
+  // The daemon keeps running, the state does not change, the drops are counted.
+  auto n = pumpUntil([&](const v1::NavState& s) {
+    return s.marker().rejected() >= before.nav().marker().rejected() + 3 &&
+           s.tracker().rejected() >= before.nav().tracker().rejected() + 2;
+  });
+  ASSERT_TRUE(n.has_value());
+  EXPECT_NE(n->mode(), v1::NAV_MODE_FAULT);
+  const auto after = status();
+  EXPECT_FALSE(after.calibrated());
+  EXPECT_FALSE(after.registered());
+  EXPECT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED && s.marker().connected(); }));
+}
+
+TEST_F(RunningDaemon, CommandsAreAnsweredWithReasons) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  auto r = command([](v1::Command* c) { c->mutable_register_app(); });
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  r = command([](v1::Command* c) { c->mutable_reset(); });
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_INVALID_ARGUMENT);
+  EXPECT_EQ(r.argument(), "reset.scope");
+  // Not a Command at all.
+  auto raw = req_->request(std::string("\xff\xfe\xfd", 3), 3000);
+  ASSERT_TRUE(raw.ok());
+  v1::CommandReply bad;
+  ASSERT_TRUE(bad.ParseFromString(*raw));
+  EXPECT_EQ(bad.code(), v1::REPLY_CODE_INVALID_ARGUMENT);
+  // Calibration over a blank camera image: collecting, but no pair.
+  r = command([](v1::Command* c) { c->mutable_calibrate()->set_action(v1::CALIBRATION_ACTION_START); });
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_OK);
+  pumpUntil([](const v1::NavState&) { return false; }, 0.3);
+  r = command([](v1::Command* c) { c->mutable_calibrate()->set_action(v1::CALIBRATION_ACTION_PROGRESS); });
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(r.calibration_progress().marker_seen());
+  EXPECT_EQ(r.calibration_progress().pairs(), 0u);
+  const auto st = status();
+  EXPECT_GT(st.nav().marker().messages(), 0u);
+  EXPECT_EQ(st.state_dir(), (dir_ / "state").string());
+}
+
+TEST_F(RunningDaemon, TheCliTalksToIt) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  auto [rc, out] = cli("status");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("NOT_CALIBRATED"), std::string::npos) << out;
+  std::tie(rc, out) = cli("register");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("PRECONDITION_FAILED"), std::string::npos) << out;
+  std::tie(rc, out) = cli("target 40 95");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("set_target.anteversion_deg"), std::string::npos) << out;
+  std::tie(rc, out) = cli("target 40 18");
+  EXPECT_EQ(rc, 0) << out;
+  std::tie(rc, out) = cli("--json watch --count 3");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 3) << out;
+  EXPECT_NE(out.find("\"target_radiographic\""), std::string::npos);
+}
+
+TEST(Cli, AnUnreachableDaemonIsATimeoutNotAHang) {
+  const std::string port = std::to_string(unusedPort());
+  for (const std::string sub : {"status", "watch --count 1", "register"}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const int st = std::system((kCli + " --command-port " + port + " --nav-port " + port + " --timeout-ms 300 " + sub +
+                                " >/dev/null 2>&1").c_str());
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(WIFEXITED(st));
+    EXPECT_EQ(WEXITSTATUS(st), 3) << sub;
+    EXPECT_LT(s, 10.0) << sub;  // returned (a hang would be killed by the test timeout)
+  }
+}
+
+// Records a tracking session could have left behind.
+void writeTrackingState(const std::filesystem::path& dir) {
+  StateStore s(dir);
+  ASSERT_TRUE(s.prepare().ok());
+  const Quat qAI(expSO3(Vec3(0.3, -0.2, 2.0)));
+  v1::CalibrationRecord cal;
+  cal.mutable_result()->set_marker_id("7");
+  toProto(qAI, cal.mutable_result()->mutable_q_a_i());
+  ASSERT_TRUE(s.saveCalibration(cal).ok());
+  v1::RegistrationRecord reg;
+  reg.set_marker_id("7");
+  const Quat qRP(expSO3(Vec3(-0.2, 0.1, 0.7)));
+  toProto(qRP, reg.mutable_result()->mutable_q_r_p());
+  ASSERT_TRUE(s.saveRegistration(reg).ok());
+  auto ref = host::TrackingReference::create(qRP, Quat(expSO3(Vec3(0.1, 0.2, 0.3))), qAI,
+                                             Quat(expSO3(Vec3(2.4, -0.3, 0.5))), host::HipPlan{Side::kLeft, {48, 9}});
+  ASSERT_TRUE(ref.ok());
+  v1::TrackingReferenceRecord rec;
+  ref->toRecord(&rec);
+  rec.set_marker_id("7");
+  ASSERT_TRUE(s.saveTracking(rec).ok());
+}
+
+v1::StatusReply statusOf(int port) {
+  auto req = Requester::connect("tcp://127.0.0.1:" + std::to_string(port));
+  v1::Command c;
+  c.mutable_status();
+  // The child needs a moment to bind: retry for a few seconds.
+  for (int i = 0; i < 50; ++i) {
+    auto r = req->request(c.SerializeAsString(), 200);
+    v1::CommandReply reply;
+    if (r.ok() && reply.ParseFromString(*r)) return reply.status();
+  }
+  ADD_FAILURE() << "paonavd did not answer on port " << port;
+  return {};
+}
+
+TEST(PaonavdProcess, AKilledDaemonResumesTrackingWithTheSameReference) {
+  const auto dir = freshDir("resume");
+  writeTrackingState(dir / "state");
+  const auto saved = *readFile(dir / "state" / "tracking.json");
+  const int navPort = unusedPort(), cmdPort = unusedPort();
+  std::vector<std::string> argv{kPaonavd, "--intrinsics", writeIntrinsics(dir, kW, kH).string(), "--state-dir",
+                                (dir / "state").string(), "--nav", "tcp://127.0.0.1:" + std::to_string(navPort),
+                                "--command", "tcp://127.0.0.1:" + std::to_string(cmdPort), "--tracker",
+                                "tcp://127.0.0.1:" + std::to_string(unusedPort()), "--marker",
+                                "tcp://127.0.0.1:" + std::to_string(unusedPort()), "--tracker-control", "",
+                                "--marker-control", ""};
+  for (int run = 0; run < 2; ++run) {
+    auto d = paonav::testing::ChildProcess::start(argv, (dir / ("paonavd-" + std::to_string(run) + ".log")).string());
+    ASSERT_TRUE(d.ok());
+    const auto st = statusOf(cmdPort);
+    ASSERT_TRUE(st.tracking()) << "run " << run;
+    EXPECT_TRUE(st.tracking_reference().resumed());
+    EXPECT_EQ(st.tracking_reference().side(), v1::HIP_SIDE_LEFT);
+    EXPECT_NEAR(st.tracking_reference().reference().radiographic().inclination_deg(), 48.0, 1e-9);
+    EXPECT_FALSE(st.nav().live());  // no devices: STALE, never live
+    EXPECT_EQ(st.nav().mode(), v1::NAV_MODE_STALE);
+    d->signal(SIGKILL);  // no chance to clean up
+    ASSERT_TRUE(d->wait(std::chrono::milliseconds(5000)).has_value());
+    EXPECT_EQ(*readFile(dir / "state" / "tracking.json"), saved);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(PaonavdProcess, ACorruptStateFileDoesNotStopItAndSigtermStopsItCleanly) {
+  const auto dir = freshDir("corrupt");
+  writeTrackingState(dir / "state");
+  ASSERT_TRUE(writeFileAtomic(dir / "state" / "tracking.json", "{ not json").ok());
+  const int cmdPort = unusedPort();
+  auto d = paonav::testing::ChildProcess::start({kPaonavd, "--intrinsics", writeIntrinsics(dir, kW, kH).string(), "--state-dir", (dir / "state").string(),
+           "--nav", "tcp://127.0.0.1:*", "--command", "tcp://127.0.0.1:" + std::to_string(cmdPort), "--tracker",
+           "tcp://127.0.0.1:1", "--marker", "tcp://127.0.0.1:1", "--tracker-control", "", "--marker-control", ""},
+          (dir / "paonavd.log").string());
+  ASSERT_TRUE(d.ok());
+  const auto st = statusOf(cmdPort);
+  EXPECT_TRUE(st.calibrated());
+  EXPECT_TRUE(st.registered());
+  EXPECT_FALSE(st.tracking());
+  const auto ws = d->stop();
+  ASSERT_TRUE(ws.has_value());
+  EXPECT_EQ(paonav::testing::ChildProcess::exitCode(*ws), 0);
+  const auto log = d->log();
+  EXPECT_NE(log.find("tracking.json"), std::string::npos) << log;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(PaonavdProcess, BadConfigurationIsAOneLineErrorNamingTheKey) {
+  const auto dir = freshDir("badcfg");
+  ASSERT_TRUE(writeFileAtomic(dir / "p.toml", "[input]\nstale_timeout_ms = \"soon\"\n").ok());
+  const auto out = dir / "err";
+  const int st = std::system((kPaonavd + " --config " + (dir / "p.toml").string() + " 2>" + out.string()).c_str());
+  EXPECT_NE(WEXITSTATUS(st), 0);
+  EXPECT_NE(readFile(out).valueOr("").find("input.stale_timeout_ms"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace paonav::daemon

@@ -1,0 +1,104 @@
+#pragma once
+// Helpers for the daemon's process-level tests: temp dirs, an intrinsics
+// file, fake device publishers on ephemeral ports (child processes and free
+// ports come from tests/support).
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "paonav/common/clock.h"
+#include "paonav/common/proto_util.h"
+#include "paonav/common/transport.h"
+#include "paonav/v1/frame.pb.h"
+#include "paonav/v1/imu.pb.h"
+#include "paonav/testing/ports.h"
+
+namespace paonav::daemon::test {
+
+inline std::filesystem::path freshDir(const std::string& name) {
+  auto d = std::filesystem::temp_directory_path() / ("paonav-it-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+inline std::filesystem::path writeIntrinsics(const std::filesystem::path& dir, int w, int h) {
+  const auto p = dir / "camera.yaml";
+  cv::FileStorage fs(p.string(), cv::FileStorage::WRITE);
+  fs << "image_width" << w << "image_height" << h;
+  fs << "camera_matrix" << (cv::Mat_<double>(3, 3) << w * 0.8, 0, w / 2.0, 0, w * 0.8, h / 2.0, 0, 0, 1);
+  fs << "distortion_coefficients" << (cv::Mat_<double>(1, 5) << 0, 0, 0, 0, 0);
+  return p;
+}
+
+inline int portOf(const std::string& endpoint) { return std::stoi(endpoint.substr(endpoint.rfind(':') + 1)); }
+
+// A port nobody listens on (bound once, then released).
+inline int unusedPort() { return paonav::testing::freeTcpPort(); }
+
+// Stand-ins for the tracker and the marker: real sockets, valid messages.
+class FakeDevices {
+ public:
+  FakeDevices(int width, int height) : width_(width), height_(height) {
+    marker_.emplace(Publisher::bind("tcp://127.0.0.1:*").value());
+    tracker_.emplace(Publisher::bind("tcp://127.0.0.1:*", videoSocketOptions()).value());
+    image_.assign(static_cast<size_t>(width * height), 128);
+  }
+  std::string markerEndpoint() const { return marker_->endpoint(); }
+  std::string trackerEndpoint() const { return tracker_->endpoint(); }
+  Publisher& marker() { return *marker_; }
+  Publisher& tracker() { return *tracker_; }
+
+  bool imuOn = true, framesOn = true;
+  TimeNs lastImuSent = -1;
+
+  // Publishes what is due now (IMU 100 Hz, frames 30 Hz).
+  void step() {
+    const TimeNs now = MonotonicClock::instance().now();
+    if (imuOn && now >= nextImu_) {
+      v1::ImuSample s;
+      stamp(s.mutable_header(), imuSeq_++, now);
+      toProto(Quat::Identity(), s.mutable_q_r_i());
+      toProto(Vec3::Zero(), s.mutable_angular_rate_i());
+      s.mutable_calibration()->set_gyroscope(3);
+      s.mutable_calibration()->set_accelerometer(3);
+      s.mutable_calibration()->set_system(3);
+      s.set_sys_status(5);
+      (void)marker_->publish("imu", s);
+      lastImuSent = now;
+      nextImu_ = now + 10 * kNsPerMs;
+    }
+    if (framesOn && now >= nextFrame_) {
+      v1::CameraFrame f;
+      stamp(f.mutable_header(), frameSeq_++, now);
+      f.mutable_header()->set_device_id("tracker-01");
+      f.set_width(static_cast<uint32_t>(width_));
+      f.set_height(static_cast<uint32_t>(height_));
+      f.set_stride(static_cast<uint32_t>(width_));
+      f.set_encoding(v1::PIXEL_ENCODING_GRAY8);
+      f.set_data(std::string(image_.begin(), image_.end()));
+      (void)tracker_->publish("frame", f);
+      nextFrame_ = now + 33 * kNsPerMs;
+    }
+  }
+
+ private:
+  void stamp(v1::Header* h, uint64_t seq, TimeNs now) {
+    h->set_device_id("marker-07");
+    h->set_session_id(42);
+    h->set_sequence(seq);
+    h->set_capture_time_ns(now);
+    h->set_publish_time_ns(now);
+  }
+  int width_, height_;
+  std::optional<Publisher> marker_, tracker_;
+  std::vector<uint8_t> image_;
+  uint64_t imuSeq_ = 1, frameSeq_ = 1;
+  TimeNs nextImu_ = 0, nextFrame_ = 0;
+};
+
+}  // namespace paonav::daemon::test

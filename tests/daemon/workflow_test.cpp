@@ -1,0 +1,430 @@
+// The workflow state machine: transitions, refusals, the t0 chain against a
+// known geometry, persistence and resume. Inputs are scripted through
+// ScriptedPipeline (the workflow's own logic only; the real pipeline runs in
+// daemon_integration_test.cpp).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "paonav/common/atomic_file.h"
+#include "paonav/common/proto_util.h"
+#include "paonav/daemon/workflow.h"
+#include "scripted_pipeline.h"
+
+namespace paonav::daemon {
+namespace {
+
+using test::ScriptedPipeline;
+
+std::filesystem::path freshDir(const std::string& name) {
+  auto d = std::filesystem::temp_directory_path() / ("paonav-wf-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+// The geometry of one surgery, known exactly.
+struct Truth {
+  Quat qAI = Quat(expSO3(Vec3(0.3, -0.2, 2.0)));          // X = R_A_I
+  Quat qCR = Quat(expSO3(Vec3(1.2, 0.4, -0.3)));          // R_C_R (camera vs IMU reference)
+  Quat qRP = Quat(expSO3(Vec3(-0.2, 0.1, 0.7)));          // R_R_P
+  Quat qRI(const Quat& qCA) const { return (qCR.conjugate() * qCA * qAI).normalized(); }  // R_C_A X = R_C_R R_R_I
+  Quat qCP() const { return (qCR * qRP).normalized(); }
+};
+
+class WorkflowTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    options_.markerId = "7";
+    options_.calibration.collector.targetPairs = 8;
+    options_.calibration.collector.targetAxisSpread = 0.3;
+    options_.plan.side = Side::kRight;
+    options_.plan.nativeRadiographic = {52.0, 12.0};
+    make();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  void make() {
+    pipe_ = std::make_unique<ScriptedPipeline>();
+    wf_ = std::make_unique<Workflow>(options_, pipe_.get(), StateStore(dir_));
+    notes_ = wf_->restore();
+  }
+
+  // Holds qCA (marker seen) or hides the marker (nullopt) with the IMU at qRI for `seconds`.
+  void hold(const Quat& qRI, std::optional<Quat> qCA, double seconds) {
+    const TimeNs end = t_ + secToNs(seconds);
+    TimeNs nextFrame = t_;
+    for (; t_ < end; t_ += 10 * kNsPerMs) {
+      host::ImuMeasurement m;
+      m.t = t_;
+      m.qRI = qRI;
+      m.calibSys = m.calibGyro = m.calibAccel = 3;
+      ASSERT_TRUE(wf_->onImu(m).ok());
+      if (t_ >= nextFrame) {
+        pipe_->scriptMarker(qCA);
+        host::FrameInput f;
+        f.t = t_ - 5 * kNsPerMs;
+        ASSERT_TRUE(wf_->onFrame(f).ok());
+        nextFrame += 33 * kNsPerMs;
+      }
+    }
+  }
+
+  v1::CommandReply send(const std::function<void(v1::Command*)>& fill) {
+    v1::Command c;
+    fill(&c);
+    return wf_->handle(c);
+  }
+  v1::CommandReply calibrate(v1::CalibrationAction a, uint32_t minPairs = 0) {
+    return send([&](v1::Command* c) {
+      c->mutable_calibrate()->set_action(a);
+      c->mutable_calibrate()->set_min_pairs(minPairs);
+    });
+  }
+  v1::CommandReply registerApp() { return send([](v1::Command* c) { c->mutable_register_app(); }); }
+  v1::CommandReply track() { return send([](v1::Command* c) { c->mutable_track(); }); }
+
+  // Collects `poses` still poses and solves.
+  v1::CommandReply runCalibration(int poses = 10) {
+    EXPECT_EQ(calibrate(v1::CALIBRATION_ACTION_START).code(), v1::REPLY_CODE_OK);
+    const Quat base = Quat(expSO3(Vec3(2.6, 0.1, 0.2)));
+    for (int k = 0; k < poses; ++k) {
+      const double a = 2.0 * kPi * k / poses;
+      const Vec3 axis(std::cos(a), std::sin(a), k % 2 ? 0.8 : -0.8);
+      const Quat qCA = (base * expQuat(axis.normalized() * deg2rad(25.0))).normalized();
+      hold(truth_.qRI(qCA), qCA, 1.3);
+      hold(truth_.qRI(qCA), std::nullopt, 0.1);  // moving to the next pose: marker lost briefly
+    }
+    return calibrate(v1::CALIBRATION_ACTION_SOLVE);
+  }
+  // Marker on the registration device: marker axes = APP axes, so R_R_A = R_R_P.
+  v1::CommandReply runRegistration() {
+    hold((truth_.qRP * truth_.qAI).normalized(), std::nullopt, 2.0);
+    return registerApp();
+  }
+  Quat qCAt0() const { return Quat(expSO3(Vec3(2.4, -0.3, 0.5))); }
+  v1::CommandReply runTrack() {
+    auto& e = pipe_->scriptedEstimate();
+    e.valid = e.optical = true;
+    e.timeSinceOpticalS = 0.01;
+    e.qCA = qCAt0();
+    hold(truth_.qRI(qCAt0()), qCAt0(), 0.5);
+    return track();
+  }
+
+  std::filesystem::path dir_;
+  WorkflowOptions options_;
+  std::unique_ptr<ScriptedPipeline> pipe_;
+  std::unique_ptr<Workflow> wf_;
+  std::vector<std::string> notes_;
+  Truth truth_;
+  TimeNs t_ = 10 * kNsPerSec;
+};
+
+TEST_F(WorkflowTest, StartsNotCalibrated) {
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_NOT_CALIBRATED);
+  EXPECT_FALSE(wf_->navState(t_, {}).live());
+}
+
+TEST_F(WorkflowTest, RegisterBeforeCalibrationIsRefused) {
+  hold(Quat::Identity(), std::nullopt, 2.0);
+  const auto r = registerApp();
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  EXPECT_NE(r.message().find("not calibrated"), std::string::npos) << r.message();
+  EXPECT_FALSE(wf_->registered());
+}
+
+TEST_F(WorkflowTest, TrackBeforeCalibrationOrRegistrationIsRefused) {
+  EXPECT_EQ(runTrack().code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  const auto r = runTrack();
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  EXPECT_NE(r.message().find("not registered"), std::string::npos) << r.message();
+  EXPECT_FALSE(wf_->tracking());
+}
+
+TEST_F(WorkflowTest, CalibrationFindsTheMountingAndIsSavedPerMarker) {
+  const auto r = runCalibration();
+  ASSERT_EQ(r.code(), v1::REPLY_CODE_OK) << r.message();
+  ASSERT_TRUE(r.has_calibration());
+  const Quat q = *fromProto(r.calibration().q_a_i());
+  EXPECT_LT(rad2deg(angleBetween(q, truth_.qAI)), 0.01);
+  EXPECT_LT(r.calibration().residual_deg(), 0.01);
+  EXPECT_GE(r.calibration().pairs(), 8u);
+  EXPECT_EQ(r.calibration().marker_id(), "7");
+  ASSERT_TRUE(pipe_->calibration().has_value());
+  EXPECT_LT(rad2deg(angleBetween(*pipe_->calibration(), truth_.qAI)), 0.01);
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "calibration" / "marker-7.json"));
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_NOT_REGISTERED);
+}
+
+TEST_F(WorkflowTest, ProgressReportsPairsAndSpread) {
+  ASSERT_EQ(calibrate(v1::CALIBRATION_ACTION_START).code(), v1::REPLY_CODE_OK);
+  const Quat qCA = Quat(expSO3(Vec3(2.6, 0.1, 0.2)));
+  hold(truth_.qRI(qCA), qCA, 1.0);
+  const auto p = calibrate(v1::CALIBRATION_ACTION_PROGRESS);
+  ASSERT_EQ(p.code(), v1::REPLY_CODE_OK);
+  EXPECT_TRUE(p.calibration_progress().collecting());
+  EXPECT_EQ(p.calibration_progress().pairs(), 1u);
+  EXPECT_EQ(p.calibration_progress().pairs_wanted(), 8u);
+  EXPECT_TRUE(p.calibration_progress().marker_seen());
+  EXPECT_FALSE(p.calibration_progress().hint().empty());
+}
+
+TEST_F(WorkflowTest, SolveWithTooFewPairsIsRefusedAndKeepsCollecting) {
+  ASSERT_EQ(calibrate(v1::CALIBRATION_ACTION_START).code(), v1::REPLY_CODE_OK);
+  const Quat qCA = Quat(expSO3(Vec3(2.6, 0.1, 0.2)));
+  hold(truth_.qRI(qCA), qCA, 1.0);
+  const auto r = calibrate(v1::CALIBRATION_ACTION_SOLVE);
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  EXPECT_TRUE(wf_->calibrating());
+  EXPECT_FALSE(wf_->calibrated());
+}
+
+TEST_F(WorkflowTest, DegeneratePosesFailToSolve) {
+  ASSERT_EQ(calibrate(v1::CALIBRATION_ACTION_START).code(), v1::REPLY_CODE_OK);
+  const Quat base = Quat(expSO3(Vec3(2.6, 0.1, 0.2)));
+  for (int k = 1; k <= 8; ++k) {  // every pose about the same axis
+    const Quat qCA = (base * expQuat(Vec3::UnitX() * deg2rad(12.0 * k))).normalized();
+    hold(truth_.qRI(qCA), qCA, 1.3);
+    hold(truth_.qRI(qCA), std::nullopt, 0.1);
+  }
+  const auto r = calibrate(v1::CALIBRATION_ACTION_SOLVE, 4);
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_FAILED) << r.message();
+  EXPECT_FALSE(wf_->calibrated());
+  EXPECT_TRUE(wf_->calibrating());
+}
+
+TEST_F(WorkflowTest, OtherStepsAreBusyWhileCalibrating) {
+  ASSERT_EQ(calibrate(v1::CALIBRATION_ACTION_START).code(), v1::REPLY_CODE_OK);
+  EXPECT_EQ(registerApp().code(), v1::REPLY_CODE_BUSY);
+  EXPECT_EQ(track().code(), v1::REPLY_CODE_BUSY);
+  EXPECT_EQ(calibrate(v1::CALIBRATION_ACTION_CANCEL).code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(wf_->calibrating());
+  EXPECT_EQ(calibrate(v1::CALIBRATION_ACTION_PROGRESS).code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+}
+
+TEST_F(WorkflowTest, FullWorkflowGivesThePlanAtT0AndFollowsTheFragment) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  const auto reg = runRegistration();
+  ASSERT_EQ(reg.code(), v1::REPLY_CODE_OK) << reg.message();
+  EXPECT_LT(rad2deg(angleBetween(*fromProto(reg.registration().q_r_p()), truth_.qRP)), 0.01);
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_READY);
+  const auto tr = runTrack();
+  ASSERT_EQ(tr.code(), v1::REPLY_CODE_OK) << tr.message();
+  EXPECT_FALSE(tr.tracking().resumed());
+  EXPECT_NEAR(tr.tracking().reference().radiographic().inclination_deg(), 52.0, 1e-9);
+
+  auto nav = wf_->navState(t_, {});
+  EXPECT_EQ(nav.mode(), v1::NAV_MODE_TRACKING_OPTICAL);
+  EXPECT_TRUE(nav.live());
+  EXPECT_NEAR(nav.current().radiographic().inclination_deg(), 52.0, 1e-3);
+  EXPECT_NEAR(nav.current().radiographic().anteversion_deg(), 12.0, 1e-3);
+  EXPECT_NEAR(nav.fragment_rotation_deg(), 0.0, 1e-3);
+
+  // The surgeon turns the fragment by dR_P (in the APP frame); the camera sees
+  // R_C_A(t) = R_C_P dR_P R_C_P^T R_C_A(t0).
+  const Quat dRP = expQuat(Vec3(0.1, -0.15, 0.2));
+  const Quat qCP = truth_.qCP();
+  pipe_->scriptedEstimate().qCA = (qCP * dRP * qCP.conjugate() * qCAt0()).normalized();
+  const Vec3 n0 = axisFromRadiographic(Side::kRight, {52.0, 12.0});
+  const auto want = *orientationFromAxis(Side::kRight, dRP * n0);
+  nav = wf_->navState(t_, {});
+  EXPECT_NEAR(nav.current().radiographic().inclination_deg(), want.radiographic.inclinationDeg, 1e-2);
+  EXPECT_NEAR(nav.current().radiographic().anteversion_deg(), want.radiographic.anteversionDeg, 1e-2);
+  EXPECT_NEAR(nav.delta_radiographic().inclination_deg(), want.radiographic.inclinationDeg - 52.0, 1e-2);
+  EXPECT_NEAR(nav.fragment_rotation_deg(), rad2deg(angleOf(dRP)), 1e-2);
+
+  // Marker hidden: the IMU carries on, still live.
+  pipe_->scriptedEstimate().optical = false;
+  nav = wf_->navState(t_, {});
+  EXPECT_EQ(nav.mode(), v1::NAV_MODE_TRACKING_IMU_ONLY);
+  EXPECT_TRUE(nav.live());
+}
+
+TEST_F(WorkflowTest, TrackRefusesWithoutAnOpticalFix) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  pipe_->scriptedEstimate().valid = true;
+  pipe_->scriptedEstimate().optical = false;
+  const auto r = track();
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  EXPECT_NE(r.message().find("not seen"), std::string::npos) << r.message();
+}
+
+TEST_F(WorkflowTest, StaleOrFaultyInputIsNeverLive) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runTrack().code(), v1::REPLY_CODE_OK);
+  auto nav = wf_->navState(t_, {true, false, "marker silent for 160 ms"});
+  EXPECT_EQ(nav.mode(), v1::NAV_MODE_STALE);
+  EXPECT_FALSE(nav.live());
+  EXPECT_EQ(nav.reason(), "marker silent for 160 ms");
+  nav = wf_->navState(t_, {false, true, "tracker fault: camera"});
+  EXPECT_EQ(nav.mode(), v1::NAV_MODE_FAULT);
+  EXPECT_FALSE(nav.live());
+}
+
+TEST_F(WorkflowTest, RestartResumesTrackingWithTheSameReference) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runTrack().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(send([](v1::Command* c) {
+              c->mutable_set_target()->set_inclination_deg(40);
+              c->mutable_set_target()->set_anteversion_deg(18);
+            }).code(),
+            v1::REPLY_CODE_OK);
+  const auto before = *readFile(dir_ / "tracking.json");
+  const Quat qCA = (truth_.qCP() * expQuat(Vec3(0.05, 0.1, -0.1)) * truth_.qCP().conjugate() * qCAt0()).normalized();
+  pipe_->scriptedEstimate().qCA = qCA;
+  const auto navBefore = wf_->navState(t_, {});
+
+  make();  // the daemon restarts: a new pipeline and workflow over the same state directory
+  EXPECT_TRUE(wf_->calibrated());
+  EXPECT_TRUE(wf_->registered());
+  ASSERT_TRUE(wf_->tracking());
+  ASSERT_TRUE(pipe_->calibration().has_value());
+  const auto st = wf_->status(t_, {});
+  EXPECT_TRUE(st.tracking_reference().resumed());
+  EXPECT_EQ(*readFile(dir_ / "tracking.json"), before);
+  // Before the first optical fix the angles are not live ...
+  EXPECT_FALSE(wf_->navState(t_, {}).live());
+  // ... and with the same camera view they are the same angles as before.
+  auto& e = pipe_->scriptedEstimate();
+  e.valid = e.optical = true;
+  e.qCA = qCA;
+  const auto navAfter = wf_->navState(t_, {});
+  EXPECT_TRUE(navAfter.live());
+  EXPECT_NEAR(navAfter.current().radiographic().inclination_deg(), navBefore.current().radiographic().inclination_deg(), 1e-9);
+  EXPECT_NEAR(navAfter.current().radiographic().anteversion_deg(), navBefore.current().radiographic().anteversion_deg(), 1e-9);
+  EXPECT_TRUE(navAfter.has_target());
+  EXPECT_DOUBLE_EQ(navAfter.target_radiographic().inclination_deg(), 40.0);
+}
+
+TEST_F(WorkflowTest, CorruptStateFilesAreReportedAndIgnored) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_TRUE(writeFileAtomic(dir_ / "registration.json", "{\"format\": 1, \"result\": {\"q_r_p\": ").ok());
+  ASSERT_TRUE(writeFileAtomic(dir_ / "tracking.json", "\x01\x02 not json").ok());
+  make();
+  EXPECT_TRUE(wf_->calibrated());
+  EXPECT_FALSE(wf_->registered());
+  EXPECT_FALSE(wf_->tracking());
+  int reported = 0;
+  for (const auto& n : notes_)
+    if (n.find("registration.json") != std::string::npos || n.find("tracking.json") != std::string::npos) ++reported;
+  EXPECT_EQ(reported, 2);
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_NOT_REGISTERED);
+}
+
+TEST_F(WorkflowTest, ACalibrationOfAnotherMarkerIsNotUsed) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  options_.markerId = "9";
+  make();
+  EXPECT_FALSE(wf_->calibrated());
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_NOT_CALIBRATED);
+}
+
+TEST_F(WorkflowTest, ResetScopesForgetWhatTheySay) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runTrack().code(), v1::REPLY_CODE_OK);
+  auto reset = [&](v1::ResetScope s) { return send([&](v1::Command* c) { c->mutable_reset()->set_scope(s); }); };
+  ASSERT_EQ(reset(v1::RESET_SCOPE_TRACKING).code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(wf_->tracking());
+  EXPECT_TRUE(wf_->registered());
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "tracking.json"));
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_READY);
+  ASSERT_EQ(reset(v1::RESET_SCOPE_REGISTRATION).code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(wf_->registered());
+  EXPECT_TRUE(wf_->calibrated());
+  ASSERT_EQ(reset(v1::RESET_SCOPE_CALIBRATION).code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(wf_->calibrated());
+  EXPECT_FALSE(pipe_->calibration().has_value());
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "calibration" / "marker-7.json"));
+  make();
+  EXPECT_FALSE(wf_->calibrated());
+}
+
+TEST_F(WorkflowTest, RecalibrationForgetsTheRegistrationMadeWithTheOldOne) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  EXPECT_FALSE(wf_->registered());
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "registration.json"));
+}
+
+TEST_F(WorkflowTest, RegistrationRefusesAMovingMarker) {
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  for (int i = 0; i < 200; ++i) {
+    host::ImuMeasurement m;
+    m.t = (t_ += 10 * kNsPerMs);
+    m.qRI = expQuat(Vec3::UnitZ() * deg2rad(0.05 * i));
+    m.calibGyro = m.calibAccel = m.calibSys = 3;
+    ASSERT_TRUE(wf_->onImu(m).ok());
+  }
+  const auto r = registerApp();
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_FAILED) << r.message();
+  EXPECT_FALSE(wf_->registered());
+}
+
+// Every command with a bad argument is refused with INVALID_ARGUMENT naming it.
+struct BadArgument {
+  const char* name;
+  std::function<void(v1::Command*)> fill;
+  const char* argument;
+};
+
+class BadArgumentTest : public WorkflowTest, public ::testing::WithParamInterface<BadArgument> {};
+
+TEST_P(BadArgumentTest, IsRefusedNamingTheField) {
+  const auto r = send(GetParam().fill);
+  EXPECT_EQ(r.code(), v1::REPLY_CODE_INVALID_ARGUMENT) << r.message();
+  EXPECT_EQ(r.argument(), GetParam().argument);
+  EXPECT_FALSE(r.message().empty());
+  EXPECT_EQ(wf_->navState(t_, {}).mode(), v1::NAV_MODE_NOT_CALIBRATED);  // state unchanged
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Commands, BadArgumentTest,
+    ::testing::Values(
+        BadArgument{"empty", [](v1::Command*) {}, "kind"},
+        BadArgument{"calibrateUnspecified", [](v1::Command* c) { c->mutable_calibrate(); }, "calibrate.action"},
+        BadArgument{"calibrateUnknownAction",
+                    [](v1::Command* c) { c->mutable_calibrate()->set_action(static_cast<v1::CalibrationAction>(42)); },
+                    "calibrate.action"},
+        BadArgument{"registerNegativeWindow", [](v1::Command* c) { c->mutable_register_app()->set_window_s(-1); },
+                    "register_app.window_s"},
+        BadArgument{"registerNanWindow",
+                    [](v1::Command* c) { c->mutable_register_app()->set_window_s(std::nan("")); },
+                    "register_app.window_s"},
+        BadArgument{"trackBadSide", [](v1::Command* c) { c->mutable_track()->set_side(static_cast<v1::HipSide>(7)); },
+                    "track.side"},
+        BadArgument{"trackBadInclination",
+                    [](v1::Command* c) {
+                      c->mutable_track()->set_has_native(true);
+                      c->mutable_track()->set_native_inclination_deg(120);
+                    },
+                    "track.native_inclination_deg"},
+        BadArgument{"trackBadAnteversion",
+                    [](v1::Command* c) {
+                      c->mutable_track()->set_has_native(true);
+                      c->mutable_track()->set_native_inclination_deg(45);
+                      c->mutable_track()->set_native_anteversion_deg(std::nan(""));
+                    },
+                    "track.native_anteversion_deg"},
+        BadArgument{"resetUnspecified", [](v1::Command* c) { c->mutable_reset(); }, "reset.scope"},
+        BadArgument{"targetBadInclination",
+                    [](v1::Command* c) { c->mutable_set_target()->set_inclination_deg(-5); },
+                    "set_target.inclination_deg"},
+        BadArgument{"targetBadAnteversion",
+                    [](v1::Command* c) {
+                      c->mutable_set_target()->set_inclination_deg(40);
+                      c->mutable_set_target()->set_anteversion_deg(75);
+                    },
+                    "set_target.anteversion_deg"}),
+    [](const auto& p) { return std::string(p.param.name); });
+
+}  // namespace
+}  // namespace paonav::daemon
