@@ -129,6 +129,9 @@ dir = "$work/state"
 intrinsics = "$work/camera.yaml"
 [fusion]
 filter = "$fusion"
+[calibration]
+# The simulated hand gives ~12 poses, a few too close to each other to count.
+pairs = 8
 [plan]
 side = "$side"
 native_inclination_deg = $native_ri

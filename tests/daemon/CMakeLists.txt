@@ -8,3 +8,10 @@ paonav_add_test(NAME daemon_integration_tests LABEL integration TIMEOUT 180
   LIBS paonav_daemon_core paonav::test_support)
 # The process tests run the real programs.
 add_dependencies(daemon_integration_tests paonavd paonav)
+paonav_add_test(NAME daemon_demo_tests LABEL hil TIMEOUT 400
+  SOURCES demo_end_to_end_test.cpp
+  LIBS paonav::common)
+add_dependencies(daemon_demo_tests paonavd paonav)
+if(TARGET paonav-tracker AND TARGET paonav-marker AND TARGET paonav-scenario)
+  add_dependencies(daemon_demo_tests paonav-tracker paonav-marker paonav-scenario)
+endif()

@@ -76,7 +76,9 @@ class RunningDaemon : public ::testing::Test {
     auto r = req_->request(c.SerializeAsString(), 3000);
     EXPECT_TRUE(r.ok());
     v1::CommandReply reply;
-    if (r.ok()) EXPECT_TRUE(reply.ParseFromString(*r));
+    if (r.ok()) {
+      EXPECT_TRUE(reply.ParseFromString(*r));
+    }
     return reply;
   }
   v1::StatusReply status() { return command([](v1::Command* c) { c->mutable_status(); }).status(); }

@@ -22,6 +22,7 @@ namespace {
 
 constexpr size_t kMaxCommandBytes = 64 * 1024;
 constexpr size_t kMaxHealthBytes = 64 * 1024;
+constexpr TimeNs kMaxClockStepNs = 5 * kNsPerMs;
 
 std::string msText(double ms) {
   std::ostringstream o;
@@ -200,6 +201,12 @@ void Daemon::onImuMessage(const std::string& payload, TimeNs now) {
   markerClock_.observeOneWay(s.header().publish_time_ns(), now);
   host::ImuMeasurement m;
   m.t = markerClock_.toHost(s.header().capture_time_ns());
+  // A better clock probe can move the offset by a few microseconds; a sample
+  // that is in sequence must not be lost for that: keep host times increasing.
+  if (lastImuHost_ >= 0 && m.t <= lastImuHost_ && lastImuHost_ - m.t < kMaxClockStepNs) {
+    m.t = lastImuHost_ + 1000;
+    ++counters_.imuTimeNudged;
+  }
   m.qRI = *q;
   m.angularRateI = *w;
   m.calibSys = static_cast<int>(s.calibration().system());
@@ -388,7 +395,13 @@ void Daemon::serveCommands() {
         trackerLink_.fill(nav->mutable_tracker(), now, msToNs(config_.staleTimeoutMs));
         markerLink_.fill(nav->mutable_marker(), now, msToNs(config_.staleTimeoutMs));
       }
-      PAONAV_LOG(kInfo, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      // Polling (status, calibration progress) stays out of the journal.
+      const bool polling = c.has_status() || (c.has_calibrate() && c.calibrate().action() == v1::CALIBRATION_ACTION_PROGRESS);
+      if (polling) {
+        PAONAV_LOG(kDebug, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      } else {
+        PAONAV_LOG(kInfo, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      }
     }
     if (auto st = commands_->reply(reply.SerializeAsString()); !st.ok()) {
       PAONAV_LOG(kWarn, "command") << st.error().describe();
@@ -435,6 +448,7 @@ void Daemon::publishHealth(TimeNs now) {
   c["frames_processed"] = counters_.framesProcessed;
   c["imu_received"] = counters_.imuReceived;
   c["imu_rejected"] = counters_.imuRejected;
+  c["imu_time_nudged"] = counters_.imuTimeNudged;
   c["tracker_rejected"] = trackerLink_.rejected();
   c["marker_rejected"] = markerLink_.rejected();
   c["tracker_dropped"] = trackerLink_.dropped();

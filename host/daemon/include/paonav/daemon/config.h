@@ -53,7 +53,7 @@ struct DaemonConfig {
   int calibrationPairsWanted = 10;
   double calibrationAxisSpreadWanted = 0.3;   // sqrt(lambda_min / lambda_max) of the pair motions
   double calibrationStillWindowS = 0.5;
-  double calibrationMaxMarkerMotionDeg = 0.5;
+  double calibrationMaxMarkerMotionDeg = 1.0;  // IPPE jitter of a small marker is a few tenths
   double calibrationMaxImuMotionDeg = 0.5;
   double calibrationMaxReprojectionErrorPx = 1.5;
   double calibrationMinSeparationDeg = 10.0;  // a new pair must differ this much from every other

@@ -39,6 +39,7 @@ struct DaemonCounters {
   uint64_t framesRejected = 0;    // malformed, oversized, undecodable, wrong size
   uint64_t framesProcessed = 0;
   uint64_t imuReceived = 0, imuRejected = 0;
+  uint64_t imuTimeNudged = 0;     // in-sequence sample moved forward by <5 ms after a clock re-estimate
   uint64_t commands = 0, commandsMalformed = 0, buttonCommands = 0;
   uint64_t navPublished = 0, healthPublished = 0;
   uint64_t pipelineRebuilds = 0;
