@@ -2,6 +2,8 @@
 // malformed and oversized device messages, commands, the CLI against a
 // running daemon, and resume after a kill.
 #include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 
 #include <atomic>
@@ -181,6 +183,33 @@ TEST_F(RunningDaemon, MalformedAndOversizedDeviceMessagesAreDroppedAndCounted) {
   EXPECT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED && s.marker().connected(); }));
 }
 
+TEST_F(RunningDaemon, ARestartedDeviceIsResynchronisedNotRejected) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  const auto before = status();
+  devices_->restart();  // both fake devices: new session, sequence 1 again
+  const uint64_t want = before.nav().marker().messages() + 50;
+  auto n = pumpUntil([&](const v1::NavState& s) { return s.marker().messages() >= want; });
+  ASSERT_TRUE(n.has_value());
+  EXPECT_EQ(n->marker().rejected(), before.nav().marker().rejected());
+  EXPECT_EQ(n->tracker().rejected(), before.nav().tracker().rejected());
+  EXPECT_EQ(n->mode(), v1::NAV_MODE_NOT_CALIBRATED);
+  EXPECT_TRUE(n->marker().connected());
+}
+
+TEST_F(RunningDaemon, FramesOfAnotherSizeAreScaledOrRefused) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  const auto before = status();
+  devices_->setFrameSize(kW * 3 / 2, kH * 3 / 2);  // same aspect: intrinsics scaled, frames used
+  auto n = pumpUntil([&](const v1::NavState& s) { return s.tracker().messages() >= before.nav().tracker().messages() + 10; });
+  ASSERT_TRUE(n.has_value());
+  EXPECT_EQ(n->tracker().rejected(), before.nav().tracker().rejected());
+  EXPECT_TRUE(n->tracker().connected());
+  devices_->setFrameSize(kW, kW);  // square: a crop, cannot be scaled
+  n = pumpUntil([&](const v1::NavState& s) { return s.tracker().rejected() >= before.nav().tracker().rejected() + 5; });
+  ASSERT_TRUE(n.has_value());
+  EXPECT_EQ(n->mode(), v1::NAV_MODE_NOT_CALIBRATED);  // refused frames change nothing
+}
+
 TEST_F(RunningDaemon, CommandsAreAnsweredWithReasons) {
   ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
   auto r = command([](v1::Command* c) { c->mutable_register_app(); });
@@ -323,6 +352,55 @@ TEST(PaonavdProcess, ACorruptStateFileDoesNotStopItAndSigtermStopsItCleanly) {
   EXPECT_EQ(paonav::testing::ChildProcess::exitCode(*ws), 0);
   const auto log = d->log();
   EXPECT_NE(log.find("tracking.json"), std::string::npos) << log;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(PaonavdProcess, TellsSystemdItIsReadyAndPingsTheWatchdog) {
+  const auto dir = freshDir("notify");
+  const std::string sock = (dir / "notify.sock").string();
+  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", sock.c_str());
+  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  timeval tv{0, 200000};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  // The child inherits the environment systemd would give it.
+  setenv("NOTIFY_SOCKET", sock.c_str(), 1);
+  setenv("WATCHDOG_USEC", "400000", 1);
+  auto d = paonav::testing::ChildProcess::start(
+      {kPaonavd, "--intrinsics", writeIntrinsics(dir, kW, kH).string(), "--state-dir", (dir / "state").string(), "--nav",
+       "tcp://127.0.0.1:*", "--command", "tcp://127.0.0.1:*", "--tracker", "tcp://127.0.0.1:1", "--marker",
+       "tcp://127.0.0.1:1", "--tracker-control", "", "--marker-control", ""},
+      (dir / "paonavd.log").string());
+  unsetenv("NOTIFY_SOCKET");
+  unsetenv("WATCHDOG_USEC");
+  ASSERT_TRUE(d.ok());
+  std::string all;
+  int watchdogs = 0;
+  for (int i = 0; i < 30 && watchdogs < 3; ++i) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof(buf) - 1, 0);
+    if (n <= 0) continue;
+    const std::string msg(buf, static_cast<size_t>(n));
+    all += msg + "|";
+    if (msg.find("WATCHDOG=1") != std::string::npos) ++watchdogs;
+  }
+  EXPECT_NE(all.find("READY=1"), std::string::npos) << all;
+  EXPECT_LT(all.find("READY=1"), all.find("WATCHDOG=1")) << all;
+  EXPECT_GE(watchdogs, 3) << all;
+  EXPECT_NE(all.find("STATUS="), std::string::npos) << all;
+  d->signal(SIGTERM);
+  ASSERT_TRUE(d->wait(std::chrono::milliseconds(5000)).has_value());
+  bool stopping = false;
+  for (int i = 0; i < 50 && !stopping; ++i) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof(buf) - 1, 0);
+    if (n > 0 && std::string(buf, static_cast<size_t>(n)).find("STOPPING=1") != std::string::npos) stopping = true;
+  }
+  EXPECT_TRUE(stopping);
+  close(fd);
   std::filesystem::remove_all(dir);
 }
 

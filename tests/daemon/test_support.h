@@ -55,6 +55,18 @@ class FakeDevices {
 
   bool imuOn = true, framesOn = true;
   TimeNs lastImuSent = -1;
+  uint64_t session = 42;
+  // The device program restarts: a new session, sequences from 1 again.
+  void restart() {
+    ++session;
+    imuSeq_ = frameSeq_ = 1;
+  }
+  // Frames of another size from now on.
+  void setFrameSize(int width, int height) {
+    width_ = width;
+    height_ = height;
+    image_.assign(static_cast<size_t>(width * height), 128);
+  }
 
   // Publishes what is due now (IMU 100 Hz, frames 30 Hz).
   void step() {
@@ -89,7 +101,7 @@ class FakeDevices {
  private:
   void stamp(v1::Header* h, uint64_t seq, TimeNs now) {
     h->set_device_id("marker-07");
-    h->set_session_id(42);
+    h->set_session_id(session);
     h->set_sequence(seq);
     h->set_capture_time_ns(now);
     h->set_publish_time_ns(now);

@@ -352,6 +352,7 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   const auto& intr = pipeline_->options().intrinsics;
   if (in.image.width != intr.width || in.image.height != intr.height) {
     if (auto st = rebuildPipeline(in.image.width, in.image.height); !st.ok()) {
+      trackerLink_.reject();
       ++counters_.framesRejected;
       const std::string size = std::to_string(in.image.width) + "x" + std::to_string(in.image.height);
       if (size != lastRefusedSize_) {
