@@ -195,7 +195,8 @@ v1::CommandReply Workflow::calibrate(const v1::CalibrateCommand& c) {
       res->set_leave_one_out_deg(std::max(0.0, sol->leaveOneOutRmsDeg));
       res->set_pairs(static_cast<uint32_t>(sol->pairs));
       res->set_motions(static_cast<uint32_t>(sol->motions));
-      res->set_axis_spread(sol->axisSpread);
+      // The same measure as the progress bar (the solver reports its own, of M^T M, in the log).
+      res->set_axis_spread(session_.progress().axisSpread);
       rec.set_created_unix_s(unixSeconds());
       if (auto st = pipeline_->setCalibration(sol->qAI); !st.ok())
         return reply(v1::REPLY_CODE_INTERNAL, "pipeline refused the calibration: " + st.error().describe());
