@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <iostream>
 #include <optional>
 #include <thread>
@@ -46,6 +47,18 @@ Exit codes: 0 done, 1 refused or failed (the reply says why), 2 bad usage,
 3 the daemon did not answer within --timeout-ms.)";
 
 bool tty() { return isatty(STDOUT_FILENO) == 1; }
+
+// After an orderly stop on SIGINT/SIGTERM, die of that signal: a calling
+// shell script then knows it was interrupted (bash ignores an INT its child
+// handled and exited from normally) and runs its own trap.
+int exitForSignal(int rc) {
+  if (const int sig = paonav::stopSignal(); sig != 0) {
+    std::cout << std::flush;
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+  }
+  return rc;
+}
 
 void printReply(const v1::CommandReply& r, bool json) {
   if (json) {
@@ -191,11 +204,11 @@ int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
     std::cerr << "paonav: " << client.error().message << "\n";
     return kExitUnreachable;
   }
-  auto send = [&](v1::CalibrationAction a) {
+  auto send = [&](v1::CalibrationAction a, int timeoutMs = -1) {
     v1::Command c;
     c.mutable_calibrate()->set_action(a);
     c.mutable_calibrate()->set_min_pairs(static_cast<uint32_t>(std::max(0, o.minPairs)));
-    return client->send(c);
+    return timeoutMs > 0 ? client->send(c, timeoutMs) : client->send(c);
   };
   if (!o.action.empty()) {
     const v1::CalibrationAction a = o.action == "start"      ? v1::CALIBRATION_ACTION_START
@@ -233,6 +246,7 @@ int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
   while (!stopRequested()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(o.pollMs)));
     auto p = send(v1::CALIBRATION_ACTION_PROGRESS);
+    if (!p.ok() && stopRequested()) break;  // interrupted while waiting: cancel below
     if (!p.ok()) {
       finishLine();
       std::cerr << "paonav: " << p.error().message << "\n";
@@ -286,8 +300,10 @@ int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
     lastSolveFailure = s->message();
   }
   finishLine();
-  (void)send(v1::CALIBRATION_ACTION_CANCEL);
-  std::cerr << "paonav: interrupted, calibration cancelled\n";
+  // Interrupted: cancel, but do not keep the user waiting if the daemon is gone too.
+  auto c = send(v1::CALIBRATION_ACTION_CANCEL, 500);
+  std::cerr << (c.ok() ? "paonav: interrupted, calibration cancelled\n"
+                       : "paonav: interrupted (paonavd did not confirm the cancel)\n");
   return 130;
 }
 
@@ -357,9 +373,12 @@ int main(int argc, char** argv) {
   }
   paonav::installStopHandlers();
 
-  if (status->parsed()) return runStatus(target, json);
-  if (watch->parsed()) return runWatch(target, w, json);
-  if (calibrate->parsed()) return runCalibrate(target, co, json);
+  int rc = 0;
+  if (status->parsed()) rc = runStatus(target, json);
+  else if (watch->parsed()) rc = runWatch(target, w, json);
+  else if (calibrate->parsed()) rc = runCalibrate(target, co, json);
+  else rc = -1;
+  if (rc >= 0) return exitForSignal(rc);
   v1::Command cmd;
   if (reg->parsed()) {
     cmd.mutable_register_app()->set_window_s(windowS);
@@ -390,5 +409,5 @@ int main(int argc, char** argv) {
       t->set_anteversion_deg(angles[1]);
     }
   }
-  return oneShot(target, cmd, json);
+  return exitForSignal(oneShot(target, cmd, json));
 }
