@@ -116,6 +116,78 @@ TEST(TrackerProcessTest, WithoutACameraExitsQuicklyWithAClearMessage) {
   EXPECT_NE(out.find("saw"), std::string::npos) << out;  // says what it saw
 }
 
+// Writes a config file for one test; removed with the object.
+class TempConfig {
+ public:
+  explicit TempConfig(const std::string& text) {
+    char p[] = "/tmp/paonav-tracker-conf-XXXXXX";
+    const int fd = mkstemp(p);
+    path_ = p;
+    if (write(fd, text.data(), text.size()) != static_cast<ssize_t>(text.size())) path_.clear();
+    close(fd);
+  }
+  ~TempConfig() { unlink(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+TEST(TrackerProcessTest, CommandLineFlagsOverrideTheConfigFile) {
+  // The file asks for the simulation; --camera libcamera wins, so on this
+  // camera-less machine the program must report no camera.
+  TempConfig config("[camera]\nsource = \"sim\"\nfps = 60\n");
+  ASSERT_FALSE(config.path().empty());
+  Child child({"--config", config.path(), "--camera", "libcamera", "--publish",
+               "tcp://127.0.0.1:" + std::to_string(freePort()), "--control",
+               "tcp://127.0.0.1:" + std::to_string(freePort())});
+  const auto status = child.wait(10'000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_NE(WEXITSTATUS(*status), 0);
+  EXPECT_NE(child.output().find("no camera found"), std::string::npos) << child.output();
+}
+
+TEST(TrackerProcessTest, ABadConfigFileNamesTheKey) {
+  TempConfig config("[camera]\nfsp = 60\n");
+  ASSERT_FALSE(config.path().empty());
+  Child child({"--config", config.path()});
+  const auto status = child.wait(5000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_NE(WEXITSTATUS(*status), 0);
+  EXPECT_NE(child.output().find("camera.fsp"), std::string::npos) << child.output();
+}
+
+TEST(TrackerProcessTest, StreamsRawGray8FramesWithPackedRows) {
+  const std::string pub = "tcp://127.0.0.1:" + std::to_string(freePort());
+  Child child({"--camera", "sim", "--fps", "30", "--size", "320x240", "--encoding", "raw", "--publish", pub,
+               "--control", "tcp://127.0.0.1:" + std::to_string(freePort())});
+  auto sub = Subscriber::connect({pub}, {"frame"}, videoSocketOptions());
+  ASSERT_TRUE(sub.ok());
+  const Clock& clock = MonotonicClock::instance();
+  const TimeNs deadline = clock.now() + secToNs(15);
+  int frames = 0;
+  while (frames < 5 && clock.now() < deadline) {
+    auto m = sub->receive(200);
+    ASSERT_TRUE(m.ok());
+    if (!m->has_value()) continue;
+    v1::CameraFrame f;
+    ASSERT_TRUE(f.ParseFromString((*m)->payload));
+    EXPECT_EQ(f.encoding(), v1::PIXEL_ENCODING_GRAY8);
+    EXPECT_EQ(f.width(), 320u);
+    EXPECT_EQ(f.height(), 240u);
+    EXPECT_EQ(f.stride(), 320u);
+    EXPECT_EQ(f.data().size(), 320u * 240u);
+    EXPECT_EQ(f.jpeg_quality(), 0u);
+    EXPECT_EQ(f.frame_duration_us(), 33333u);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 5) << child.output();
+  child.signal(SIGINT);
+  const auto status = child.wait(5000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+}
+
 TEST(TrackerProcessTest, RejectsBadArgumentsWithAnError) {
   Child child({"--camera", "webcam"});
   const auto status = child.wait(5000);
@@ -154,6 +226,7 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
 
   constexpr double kWindowS = 4.0;
   uint64_t frames = 0, lastSeq = 0, healths = 0;
+  std::optional<std::pair<double, uint64_t>> firstCpu, lastCpu;  // (uptime s, cpu ms)
   bool increasing = true;
   const TimeNs end = *first + secToNs(kWindowS);
   v1::CameraFrame f;
@@ -165,6 +238,9 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
       v1::DeviceHealth h;
       ASSERT_TRUE(h.ParseFromString((*m)->payload));
       EXPECT_EQ(h.header().device_id(), "tracker-test");
+      EXPECT_EQ(h.header().role(), v1::DEVICE_ROLE_TRACKER);
+      lastCpu = std::make_pair(h.uptime_s(), h.counters().at("cpu_time_ms"));
+      if (!firstCpu) firstCpu = lastCpu;
       ++healths;
       continue;
     }
@@ -183,7 +259,12 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
   EXPECT_TRUE(increasing);
   EXPECT_GE(healths, 3u);
   RecordProperty("received_fps", std::to_string(fps));
-  std::printf("received %.1f fps over %.0f s, last frame %zu bytes\n", fps, kWindowS, f.data().size());
+  double cpuPercent = 0;
+  if (firstCpu && lastCpu && lastCpu->first > firstCpu->first)
+    cpuPercent = 0.1 * static_cast<double>(lastCpu->second - firstCpu->second) / (lastCpu->first - firstCpu->first);
+  RecordProperty("cpu_percent", std::to_string(cpuPercent));
+  std::printf("received %.1f fps over %.0f s, last frame %zu bytes, tracker CPU %.0f %% of one core\n", fps,
+              kWindowS, f.data().size(), cpuPercent);
 
   // Clock probe on the control socket while streaming.
   auto req = Requester::connect(ctl);

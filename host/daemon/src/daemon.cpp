@@ -22,6 +22,7 @@ namespace {
 
 constexpr size_t kMaxCommandBytes = 64 * 1024;
 constexpr size_t kMaxHealthBytes = 64 * 1024;
+constexpr TimeNs kMaxClockStepNs = 5 * kNsPerMs;
 
 std::string msText(double ms) {
   std::ostringstream o;
@@ -200,6 +201,12 @@ void Daemon::onImuMessage(const std::string& payload, TimeNs now) {
   markerClock_.observeOneWay(s.header().publish_time_ns(), now);
   host::ImuMeasurement m;
   m.t = markerClock_.toHost(s.header().capture_time_ns());
+  // A better clock probe can move the offset by a few microseconds; a sample
+  // that is in sequence must not be lost for that: keep host times increasing.
+  if (lastImuHost_ >= 0 && m.t <= lastImuHost_ && lastImuHost_ - m.t < kMaxClockStepNs) {
+    m.t = lastImuHost_ + 1000;
+    ++counters_.imuTimeNudged;
+  }
   m.qRI = *q;
   m.angularRateI = *w;
   m.calibSys = static_cast<int>(s.calibration().system());
@@ -295,6 +302,18 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
     ++counters_.framesRejected;
     return;
   }
+  // Content checks first: a frame that lies about itself must not move the
+  // link's sequence or liveness.
+  const bool jpeg = f.encoding() == v1::PIXEL_ENCODING_JPEG;
+  if (!jpeg) {
+    const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
+    if (f.encoding() != v1::PIXEL_ENCODING_GRAY8 || f.width() == 0 || f.height() == 0 || f.stride() < f.width() ||
+        f.data().size() != need) {
+      trackerLink_.reject();
+      ++counters_.framesRejected;
+      return;
+    }
+  }
   const auto verdict = trackerLink_.observe("frame", f.header(), now, true);
   if (verdict == LinkVerdict::kRejected) {
     ++counters_.framesRejected;
@@ -313,7 +332,7 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   const auto wallStart = std::chrono::steady_clock::now();
   host::FrameInput in;
   in.t = t;
-  if (f.encoding() == v1::PIXEL_ENCODING_JPEG) {
+  if (jpeg) {
     if (auto st = jpeg_.decode(f.data(), &image_); !st.ok()) {
       trackerLink_.reject();
       ++counters_.framesRejected;
@@ -326,23 +345,14 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
       return;
     }
     in.image = {image_.pixels.data(), image_.width, image_.height, image_.stride};
-  } else if (f.encoding() == v1::PIXEL_ENCODING_GRAY8) {
-    const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
-    if (f.width() == 0 || f.height() == 0 || f.stride() < f.width() || f.data().size() != need) {
-      trackerLink_.reject();
-      ++counters_.framesRejected;
-      return;
-    }
+  } else {
     in.image = {reinterpret_cast<const uint8_t*>(f.data().data()), static_cast<int>(f.width()),
                 static_cast<int>(f.height()), static_cast<int>(f.stride())};
-  } else {
-    trackerLink_.reject();
-    ++counters_.framesRejected;
-    return;
   }
   const auto& intr = pipeline_->options().intrinsics;
   if (in.image.width != intr.width || in.image.height != intr.height) {
     if (auto st = rebuildPipeline(in.image.width, in.image.height); !st.ok()) {
+      trackerLink_.reject();
       ++counters_.framesRejected;
       const std::string size = std::to_string(in.image.width) + "x" + std::to_string(in.image.height);
       if (size != lastRefusedSize_) {
@@ -386,7 +396,13 @@ void Daemon::serveCommands() {
         trackerLink_.fill(nav->mutable_tracker(), now, msToNs(config_.staleTimeoutMs));
         markerLink_.fill(nav->mutable_marker(), now, msToNs(config_.staleTimeoutMs));
       }
-      PAONAV_LOG(kInfo, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      // Polling (status, calibration progress) stays out of the journal.
+      const bool polling = c.has_status() || (c.has_calibrate() && c.calibrate().action() == v1::CALIBRATION_ACTION_PROGRESS);
+      if (polling) {
+        PAONAV_LOG(kDebug, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      } else {
+        PAONAV_LOG(kInfo, "command") << commandName(c) << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      }
     }
     if (auto st = commands_->reply(reply.SerializeAsString()); !st.ok()) {
       PAONAV_LOG(kWarn, "command") << st.error().describe();
@@ -433,6 +449,7 @@ void Daemon::publishHealth(TimeNs now) {
   c["frames_processed"] = counters_.framesProcessed;
   c["imu_received"] = counters_.imuReceived;
   c["imu_rejected"] = counters_.imuRejected;
+  c["imu_time_nudged"] = counters_.imuTimeNudged;
   c["tracker_rejected"] = trackerLink_.rejected();
   c["marker_rejected"] = markerLink_.rejected();
   c["tracker_dropped"] = trackerLink_.dropped();
