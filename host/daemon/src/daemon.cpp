@@ -471,6 +471,28 @@ void Daemon::publishHealth(TimeNs now) {
   lastHealth_ = now;
 }
 
+void Daemon::healLinks(TimeNs now) {
+  // libzmq drops a peer for good after a protocol error (an oversized or
+  // malformed frame) and does not reconnect even when the device comes back
+  // on the same endpoint; a link silent this long gets fresh connections.
+  constexpr TimeNs kSilent = kNsPerSec;
+  auto heal = [&](DeviceLink& link, Subscriber& sub, TimeNs& last, const char* name) {
+    if (!link.stale(now, kSilent) || now - last < kSilent || now - started_ < kSilent) return;
+    last = now;
+    if (auto st = sub.reconnect(); !st.ok()) {
+      PAONAV_LOG(kWarn, name) << "reconnect failed: " << st.error().describe();
+      return;
+    }
+    if (link.lastDataAgeMs(now) < 0) {
+      PAONAV_LOG(kDebug, name) << "nothing received yet: reconnected";
+    } else {
+      PAONAV_LOG(kInfo, name) << "no data for " << static_cast<int>(link.lastDataAgeMs(now)) << " ms: reconnected";
+    }
+  };
+  heal(trackerLink_, *trackerSub_, trackerReconnect_, "tracker");
+  heal(markerLink_, *markerSub_, markerReconnect_, "marker");
+}
+
 Status Daemon::run(const std::atomic<bool>* stop) {
   started_ = clock_.now();
   systemd_.ready(workflow_->summary());
@@ -489,6 +511,7 @@ Status Daemon::run(const std::atomic<bool>* stop) {
     drainMarker(now);  // samples that arrived while the frame was processed
     serveCommands();
     now = clock_.now();
+    healLinks(now);
     // The IMU drives the nav output; when it is silent a timer keeps the
     // clients informed (STALE) at the same rate.
     const bool imuSilent = lastImuReceived_ < 0 || now - lastImuReceived_ > navPeriod + navPeriod / 2;

@@ -66,6 +66,8 @@ class Daemon {
   Status init();
   void drainMarker(TimeNs now);
   void drainTracker(TimeNs now);
+  // Re-connects a device that stayed silent (see Subscriber::reconnect).
+  void healLinks(TimeNs now);
   void processFrame(const Message& m, TimeNs now);
   void serveCommands();
   void onImuMessage(const std::string& payload, TimeNs now);
@@ -84,6 +86,7 @@ class Daemon {
   std::optional<Publisher> nav_;
   std::optional<Replier> commands_;
   std::optional<Subscriber> trackerSub_, markerSub_;
+  TimeNs trackerReconnect_ = 0, markerReconnect_ = 0;  // last heal attempt, host ns
   DeviceLink trackerLink_{"tracker"}, markerLink_{"marker"};
   ClockSync trackerClock_, markerClock_;
   std::unique_ptr<ClockProber> trackerProber_, markerProber_;
