@@ -5,6 +5,8 @@
 
 #include "paonav/common/scenario.h"
 
+#include "paonav/common/aruco_dictionary.h"
+
 namespace paonav {
 namespace {
 
@@ -59,6 +61,7 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   s.seed = static_cast<uint64_t>(r.integer("seed", static_cast<int64_t>(s.seed), {0, 9e18}));
 
   s.marker.dictionary = r.string("marker.dictionary", s.marker.dictionary);
+  if (auto d = arucoDictionaryId(s.marker.dictionary); !d) r.fail("marker.dictionary", d.error().message);
   s.marker.id = static_cast<int>(r.integer("marker.id", s.marker.id, {0, 1000}));
   s.marker.sizeM = r.number("marker.size_m", s.marker.sizeM, {0.005, 0.5});
 

@@ -195,3 +195,20 @@ TEST(Scenario, CalibrationPosesAreClearlyDistinct) {
 }
 }  // namespace
 }  // namespace paonav
+
+#include "paonav/common/aruco_dictionary.h"
+
+namespace paonav {
+namespace {
+TEST(ArucoDictionary, NamesMapToOpenCvValuesAndUnknownNamesAreRefused) {
+  EXPECT_EQ(arucoDictionaryId("DICT_4X4_50").value(), 0);
+  EXPECT_EQ(arucoDictionaryId("DICT_6X6_250").value(), 10);
+  EXPECT_EQ(arucoDictionaryId("DICT_APRILTAG_36h11").value(), 20);
+  EXPECT_FALSE(arucoDictionaryId("DICT_4X4_51").ok());
+  auto doc = parseToml("[marker]\ndictionary = \"DICT_9X9_1\"\n", "d.toml");
+  auto sc = Scenario::fromToml(*doc);
+  ASSERT_FALSE(sc.ok());
+  EXPECT_NE(sc.error().message.find("marker.dictionary"), std::string::npos) << sc.error().message;
+}
+}  // namespace
+}  // namespace paonav

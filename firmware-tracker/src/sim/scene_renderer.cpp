@@ -1,5 +1,7 @@
 #include "paonav/tracker/sim/scene_renderer.h"
 
+#include "paonav/common/aruco_dictionary.h"
+
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -36,25 +38,6 @@ constexpr int kNoisePad = 48;
 constexpr uint64_t kStreamOcclusionSide = 12;
 constexpr uint64_t kStreamGlove = 13;
 
-struct DictionaryName {
-  const char* name;
-  int id;
-};
-constexpr DictionaryName kDictionaries[] = {
-    {"DICT_4X4_50", cv::aruco::DICT_4X4_50},       {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-    {"DICT_4X4_250", cv::aruco::DICT_4X4_250},     {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-    {"DICT_5X5_50", cv::aruco::DICT_5X5_50},       {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-    {"DICT_5X5_250", cv::aruco::DICT_5X5_250},     {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-    {"DICT_6X6_50", cv::aruco::DICT_6X6_50},       {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-    {"DICT_6X6_250", cv::aruco::DICT_6X6_250},     {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-    {"DICT_7X7_50", cv::aruco::DICT_7X7_50},       {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-    {"DICT_7X7_250", cv::aruco::DICT_7X7_250},     {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-    {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-    {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
-    {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
-    {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
-    {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
-};
 
 // Inverse of the OpenCV distortion model by fixed-point iteration (as
 // cv::undistortPoints does), with enough iterations for the residual to be
@@ -85,12 +68,11 @@ std::optional<Eigen::Vector2d> projectPlane(const CameraIntrinsics& k, const Pos
 
 }  // namespace
 
-Result<int> arucoDictionaryId(const std::string& name) {
-  for (const auto& d : kDictionaries)
-    if (name == d.name) return d.id;
-  return Error(ErrorCode::kInvalidArgument, "unknown ArUco dictionary '" + name +
-                                                "' (expected an OpenCV predefined name such as DICT_4X4_50)");
-}
+// The shared name table (common/aruco_dictionary.h) follows OpenCV's enum.
+static_assert(cv::aruco::DICT_4X4_50 == 0 && cv::aruco::DICT_7X7_1000 == 15 &&
+              cv::aruco::DICT_ARUCO_ORIGINAL == 16 && cv::aruco::DICT_APRILTAG_36h11 == 20);
+
+Result<int> arucoDictionaryId(const std::string& name) { return paonav::arucoDictionaryId(name); }
 
 Result<SceneRenderer> SceneRenderer::create(const Scenario& scenario, int width, int height) {
   if (width < 16 || height < 16 || width > 8192 || height > 8192)

@@ -1,5 +1,7 @@
 #include "paonav/host/detection/marker_detector.h"
 
+#include "paonav/common/aruco_dictionary.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,25 +13,6 @@
 namespace paonav::host {
 namespace {
 
-struct DictName {
-  const char* name;
-  cv::aruco::PREDEFINED_DICTIONARY_NAME id;
-};
-constexpr DictName kDictionaries[] = {
-    {"DICT_4X4_50", cv::aruco::DICT_4X4_50},       {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-    {"DICT_4X4_250", cv::aruco::DICT_4X4_250},     {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-    {"DICT_5X5_50", cv::aruco::DICT_5X5_50},       {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-    {"DICT_5X5_250", cv::aruco::DICT_5X5_250},     {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-    {"DICT_6X6_50", cv::aruco::DICT_6X6_50},       {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-    {"DICT_6X6_250", cv::aruco::DICT_6X6_250},     {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-    {"DICT_7X7_50", cv::aruco::DICT_7X7_50},       {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-    {"DICT_7X7_250", cv::aruco::DICT_7X7_250},     {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-    {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-    {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
-    {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
-    {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
-    {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
-};
 
 double sideOf(const MarkerCornersPx& c) {
   double s = 0.0;
@@ -53,10 +36,13 @@ const char* detectionModeName(DetectionMode mode) {
   return "";
 }
 
+// The shared name table (common/aruco_dictionary.h) follows OpenCV's enum.
+static_assert(cv::aruco::DICT_4X4_50 == 0 && cv::aruco::DICT_7X7_1000 == 15 &&
+              cv::aruco::DICT_ARUCO_ORIGINAL == 16 && cv::aruco::DICT_APRILTAG_36h11 == 20);
+
 Result<cv::Ptr<cv::aruco::Dictionary>> dictionaryByName(const std::string& name) {
-  for (const DictName& d : kDictionaries)
-    if (name == d.name) return cv::aruco::getPredefinedDictionary(d.id);
-  return Error(ErrorCode::kInvalidArgument, "unknown ArUco dictionary '" + name + "' (e.g. DICT_4X4_50)");
+  PAONAV_ASSIGN_OR_RETURN(const int id, arucoDictionaryId(name));
+  return cv::aruco::getPredefinedDictionary(static_cast<cv::aruco::PREDEFINED_DICTIONARY_NAME>(id));
 }
 
 Result<MarkerDetector> MarkerDetector::create(const MarkerDetectorOptions& o) {
