@@ -1,7 +1,20 @@
-# Tests, one folder per component. Labels: unit, integration, hil.
+# Tests, one folder per component, built with the component they test.
+# Labels: unit, integration, hil (see README, "Adding a test").
 add_subdirectory(support)
 add_subdirectory(common)
-foreach(sub marker tracker host daemon hil validate)
+set(paonav_test_dirs "")
+if(PAONAV_BUILD_MARKER)
+  list(APPEND paonav_test_dirs marker)
+endif()
+if(PAONAV_BUILD_TRACKER)
+  list(APPEND paonav_test_dirs tracker)
+endif()
+if(PAONAV_BUILD_HOST)
+  list(APPEND paonav_test_dirs host daemon validate)
+endif()
+# The loopback suite needs all three programs; it checks for their targets.
+list(APPEND paonav_test_dirs hil)
+foreach(sub ${paonav_test_dirs})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
