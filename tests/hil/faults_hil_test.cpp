@@ -10,10 +10,16 @@
 namespace paonav::hil {
 namespace {
 
-const std::string kScenario = scenarioToml(
-    {.name = "hil-faults", .seed = 13, .reorientations = 10,
-     .tables = "[[fault]]\nkind = \"imu_self_reset\"\nphase = \"reorient-7\"\noffset_s = 0.3\n"
-               "[[fault]]\nkind = \"imu_nack_burst\"\nphase = \"reorient-9\"\noffset_s = 0.3\nduration_s = 0.3\n"});
+const std::string kScenario = [] {
+  ShortWorkflow w;
+  w.name = "hil-faults";
+  w.seed = 13;
+  w.reorientations = 10;
+  w.tables =
+      "[[fault]]\nkind = \"imu_self_reset\"\nphase = \"reorient-7\"\noffset_s = 0.3\n"
+      "[[fault]]\nkind = \"imu_nack_burst\"\nphase = \"reorient-9\"\noffset_s = 0.3\nduration_s = 0.3\n";
+  return scenarioToml(w);
+}();
 
 const MonotonicClock& clk() { return MonotonicClock::instance(); }
 

@@ -12,10 +12,16 @@
 namespace paonav::hil {
 namespace {
 
-const std::string kScenario = scenarioToml(
-    {.name = "hil-flip", .seed = 19, .reorientations = 10, .reorientHoldS = 1.6,
-     .motionExtra = "reorient_min_deg = 2.0\nreorient_max_deg = 7.0\nmarker_tilt_deg = 3.0\nmarker_distance_m = 0.22\n",
-     .tables = "[camera]\npixel_noise = 3.0\n"});
+const std::string kScenario = [] {
+  ShortWorkflow w;
+  w.name = "hil-flip";
+  w.seed = 19;
+  w.reorientations = 10;
+  w.reorientHoldS = 1.6;
+  w.motionExtra = "reorient_min_deg = 2.0\nreorient_max_deg = 7.0\nmarker_tilt_deg = 3.0\nmarker_distance_m = 0.22\n";
+  w.tables = "[camera]\npixel_noise = 3.0\n";
+  return scenarioToml(w);
+}();
 
 TEST(HilFlip, NearFrontalViewsFlipPlainIppeButNotTheReportedAngles) {
   auto scenario = parseToml(kScenario, "flip.toml");

@@ -14,7 +14,12 @@
 namespace paonav::hil {
 namespace {
 
-const std::string kScenario = scenarioToml({.name = "hil-network", .seed = 17});
+const std::string kScenario = [] {
+  ShortWorkflow w;
+  w.name = "hil-network";
+  w.seed = 17;
+  return scenarioToml(w);
+}();
 
 const MonotonicClock& clk() { return MonotonicClock::instance(); }
 

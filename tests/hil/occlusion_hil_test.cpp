@@ -9,10 +9,16 @@
 namespace paonav::hil {
 namespace {
 
-const std::string kScenario = scenarioToml(
-    {.name = "hil-occlusion", .seed = 11, .reorientHoldS = 1.6,
-     .tables = "[imu]\nyaw_drift_deg_per_min = 1.0\n"
-               "[[occlusion]]\nphase = \"reorient-move-3\"\nend_phase = \"reorient-6\"\nfraction = 1.0\n"});
+const std::string kScenario = [] {
+  ShortWorkflow w;
+  w.name = "hil-occlusion";
+  w.seed = 11;
+  w.reorientHoldS = 1.6;
+  w.tables =
+      "[imu]\nyaw_drift_deg_per_min = 1.0\n"
+      "[[occlusion]]\nphase = \"reorient-move-3\"\nend_phase = \"reorient-6\"\nfraction = 1.0\n";
+  return scenarioToml(w);
+}();
 
 TEST(HilOcclusion, ImuCarriesTheEstimateWithinTwoDegreesAndOpticalTrackingReturns) {
   HilOptions o;

@@ -12,8 +12,15 @@
 namespace paonav::hil {
 namespace {
 
-const std::string kScenario = scenarioToml({.name = "hil-workflow", .seed = 7, .calibrationPoses = 12,
-                                             .reorientations = 20, .reorientHoldS = 1.6});
+const std::string kScenario = [] {
+  ShortWorkflow w;
+  w.name = "hil-workflow";
+  w.seed = 7;
+  w.calibrationPoses = 12;
+  w.reorientations = 20;
+  w.reorientHoldS = 1.6;
+  return scenarioToml(w);
+}();
 
 TEST(HilWorkflow, CalibrationRegistrationAndTwentyReorientationsWithinOneDegree) {
   HilOptions o;

@@ -238,7 +238,9 @@ TEST(PairCollector, TakesOnePairPerStillDistinctPoseAndGuidesTheUser) {
       const double f = k / 10.0;
       auto d = c.offer(obs(t += dt, slerp(from, s.pairs[j].qCA, f), slerp(fromI, s.pairs[j].qRI, f)));
       ASSERT_TRUE(d.ok());
-      if (j > 0 && k < 10) EXPECT_NE(*d, PairDecision::kAccepted);
+      if (j > 0 && k < 10) {
+        EXPECT_NE(*d, PairDecision::kAccepted);
+      }
     }
     // Held still for 1 s: exactly one pair.
     int here = 0;

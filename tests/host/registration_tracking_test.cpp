@@ -124,9 +124,12 @@ TEST(TrackingReference, RoundTripsThroughItsRecordAndRejectsCorruptOnes) {
   EXPECT_EQ(back->plan().side, ref.plan().side);
 
   v1::TrackingReferenceRecord bad = rec;
-  bad.mutable_q_a_p()->set_x(bad.q_a_p().x() + 0.05);
-  bad.mutable_q_a_p()->set_w(std::sqrt(std::max(0.0, 1.0 - bad.q_a_p().x() * bad.q_a_p().x() -
-                                                     bad.q_a_p().y() * bad.q_a_p().y() - bad.q_a_p().z() * bad.q_a_p().z())));
+  // Tilt R_A_P by a few degrees and keep it a unit quaternion: the record
+  // no longer agrees with itself (R_C_P != R_C_A(t0) R_A_P).
+  v1::Quaternion tilted = rec.q_a_p();
+  tilted.set_x(tilted.x() + 0.05);
+  tilted.set_w(std::sqrt(std::max(0.0, 1.0 - tilted.x() * tilted.x() - tilted.y() * tilted.y() - tilted.z() * tilted.z())));
+  *bad.mutable_q_a_p() = tilted;
   EXPECT_EQ(TrackingReference::fromRecord(bad).error().code, ErrorCode::kCorrupt);
   bad = rec;
   bad.set_format(9);
