@@ -38,6 +38,7 @@ Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc) {
   c.clockProbeTimeoutMs = r.number("input.clock_probe_timeout_ms", c.clockProbeTimeoutMs, {1, 10000});
 
   c.calibrationPairsWanted = static_cast<int>(r.integer("calibration.pairs", c.calibrationPairsWanted, {4, 200}));
+  c.calibrationMinPairs = static_cast<int>(r.integer("calibration.min_pairs", c.calibrationMinPairs, {4, 200}));
   c.calibrationAxisSpreadWanted = r.number("calibration.axis_spread", c.calibrationAxisSpreadWanted, {0.0, 1.0});
   c.calibrationStillWindowS = r.number("calibration.still_window_s", c.calibrationStillWindowS, {0.05, 5});
   c.calibrationMaxMarkerMotionDeg = r.number("calibration.max_marker_motion_deg", c.calibrationMaxMarkerMotionDeg, {0.01, 10});

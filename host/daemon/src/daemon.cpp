@@ -98,6 +98,7 @@ Status Daemon::init() {
   col.minSeparationDeg = config_.calibrationMinSeparationDeg;
   w.calibration.solver.minMotionDeg = config_.calibrationMinMotionDeg;
   w.calibration.maxResidualDeg = config_.calibrationMaxResidualDeg;
+  w.calibration.minPairsToSolve = config_.calibrationMinPairs;
   w.registrationWindowS = config_.registrationWindowS;
   w.registration.maxMotionDeg = config_.registrationMaxMotionDeg;
   w.registration.minCalibGyro = config_.registrationMinCalibGyro;

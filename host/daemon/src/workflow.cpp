@@ -167,7 +167,7 @@ v1::CommandReply Workflow::calibrate(const v1::CalibrateCommand& c) {
     }
     case v1::CALIBRATION_ACTION_SOLVE: {
       if (!session_.collecting()) return precondition("calibration is not collecting (send START first)");
-      const int minPairs = c.min_pairs() > 0 ? static_cast<int>(c.min_pairs()) : options_.calibration.collector.targetPairs;
+      const int minPairs = c.min_pairs() > 0 ? static_cast<int>(c.min_pairs()) : options_.calibration.minPairsToSolve;
       if (session_.pairs() < minPairs) {
         auto r = precondition("only " + std::to_string(session_.pairs()) + " of " + std::to_string(minPairs) +
                               " pairs collected; still collecting");

@@ -50,7 +50,8 @@ struct DaemonConfig {
   double clockProbePeriodMs = 250.0;
   double clockProbeTimeoutMs = 100.0;
   // [calibration] (pair policy and solver limits, see host/calibration/)
-  int calibrationPairsWanted = 10;
+  int calibrationPairsWanted = 10;            // the progress bar's target
+  int calibrationMinPairs = 6;                // SOLVE without min_pairs refuses below this
   double calibrationAxisSpreadWanted = 0.3;   // sqrt(lambda_min / lambda_max) of the pair motions
   double calibrationStillWindowS = 0.5;
   double calibrationMaxMarkerMotionDeg = 1.0;  // IPPE jitter of a small marker is a few tenths
