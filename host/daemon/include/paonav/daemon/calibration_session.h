@@ -22,7 +22,7 @@ struct CalibrationPolicy {
   host::PairCollectorOptions collector;   // targetPairs, targetAxisSpread, stillness, separation
   host::HandEyeOptions solver;
   double maxResidualDeg = 2.0;            // worse solutions are refused (FAILED)
-  int minPairsToSolve = 6;                // SOLVE's default minimum (CalibrateCommand.min_pairs = 0)
+  int minPairsToSolve = 4;                // SOLVE's default minimum (CalibrateCommand.min_pairs = 0)
 };
 
 struct CalibrationProgressInfo {

@@ -51,9 +51,9 @@ struct DaemonConfig {
   double clockProbeTimeoutMs = 100.0;
   // [calibration] (pair policy and solver limits, see host/calibration/)
   int calibrationPairsWanted = 10;            // the progress bar's target
-  int calibrationMinPairs = 6;                // SOLVE without min_pairs refuses below this
+  int calibrationMinPairs = 4;                // SOLVE without min_pairs refuses below this (the solver's minimum)
   double calibrationAxisSpreadWanted = 0.3;   // sqrt(lambda_min / lambda_max) of the pair motions
-  double calibrationStillWindowS = 0.5;
+  double calibrationStillWindowS = 0.3;       // a hand holds a pose ~1-2 s: leave room for two windows
   double calibrationMaxMarkerMotionDeg = 1.0;  // IPPE jitter of a small marker is a few tenths
   double calibrationMaxImuMotionDeg = 0.5;
   double calibrationMaxReprojectionErrorPx = 1.5;
