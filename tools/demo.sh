@@ -108,6 +108,7 @@ cal_end=$(json 'print(max(p["end_s"] for p in d["phases"] if p["kind"].startswit
 reg_start=$(json 'print([p for p in d["phases"] if p["kind"]=="registration"][0]["start_s"])')
 reg_end=$(json 'print([p for p in d["phases"] if p["kind"]=="registration"][0]["end_s"])')
 "$scen_bin" "${scen_args[@]}" truth --at-s "$t0" --json >"$work/truth-t0.json"
+read -r marker_dict marker_id marker_size < <(json 'm=d["marker"]; print(m["dictionary"], m["id"], m["size_m"])')
 read -r side native_ri native_ra < <(python3 -c "
 import json; d=json.load(open('$work/truth-t0.json'))
 print(d['side'], d['radiographic']['inclination_deg'], d['radiographic']['anteversion_deg'])")
@@ -127,6 +128,10 @@ command = "tcp://127.0.0.1:$p_cmd"
 dir = "$work/state"
 [camera]
 intrinsics = "$work/camera.yaml"
+[marker_spec]
+dictionary = "$marker_dict"
+id = $marker_id
+size_m = $marker_size
 [fusion]
 filter = "$fusion"
 [calibration]

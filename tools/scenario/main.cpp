@@ -29,7 +29,9 @@ json phasesJson(const Scenario& sc) {
   for (const Phase& p : sc.phases())
     arr.push_back({{"name", p.name}, {"kind", phaseKindName(p.kind)}, {"index", p.index},
                    {"start_s", nsToSec(p.start)}, {"end_s", nsToSec(p.end)}});
+  const MarkerSpec& m = sc.spec().marker;
   return {{"scenario", sc.spec().name},
+          {"marker", {{"dictionary", m.dictionary}, {"id", m.id}, {"size_m", m.sizeM}}},
           {"duration_s", nsToSec(sc.duration())},
           {"tracking_start_s", nsToSec(sc.trackingStart())},
           {"phases", arr}};
