@@ -17,6 +17,8 @@ TEST(SmallStudy, RunsTheWorkflowAndSummarisesItsOwnRows) {
 name = "small"
 reorientations = 4
 calibration_poses = 8
+[noise]
+occlusion_fraction = 0.25
 [[case]]
 side = "left"
 native_inclination_deg = 55
@@ -33,8 +35,17 @@ seed = 11
   ASSERT_TRUE(r.ok()) << r.error().describe();
   const CaseResult& result = *r;
 
+  // One of the four reorientations is hidden: the IMU modes measure it, a
+  // marker-only system has nothing to show.
   EXPECT_EQ(result.measurements.size(), 4u * study->modes.size());
-  for (const Measurement& m : result.measurements) EXPECT_TRUE(m.valid) << m.mode << " " << m.reorientation;
+  for (const Measurement& m : result.measurements) {
+    if (m.mode != "marker-only") {
+      EXPECT_TRUE(m.valid) << m.mode << " " << m.reorientation;
+    }
+  }
+  int markerOnlyValid = 0;
+  for (const Measurement& m : result.measurements) markerOnlyValid += m.mode == "marker-only" && m.valid;
+  EXPECT_EQ(markerOnlyValid, 3);
 
   EXPECT_LT(result.calibrationErrorDeg, 0.5);
   EXPECT_GE(result.calibrationPairs, 4);
@@ -47,13 +58,13 @@ seed = 11
     double sumAbsI = 0, sumAbsA = 0, maxI = 0;
     int n = 0;
     for (const Measurement& m : result.measurements) {
-      if (m.mode != s.mode) continue;
+      if (m.mode != s.mode || !m.valid) continue;
       sumAbsI += std::abs(m.errorInclinationDeg());
       sumAbsA += std::abs(m.errorAnteversionDeg());
       maxI = std::max(maxI, std::abs(m.errorInclinationDeg()));
       ++n;
     }
-    ASSERT_EQ(n, 4);
+    ASSERT_EQ(n, s.mode == "marker-only" ? 3 : 4);
     EXPECT_NEAR(s.inclination.meanAbs, sumAbsI / n, 1e-12) << s.mode;
     EXPECT_NEAR(s.anteversion.meanAbs, sumAbsA / n, 1e-12) << s.mode;
     EXPECT_NEAR(s.inclination.maxAbs, maxI, 1e-12) << s.mode;

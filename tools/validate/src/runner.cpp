@@ -174,10 +174,10 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         // Without an IMU nothing carries the estimate through an occlusion:
         // a marker-only system has no current value to show, so none is counted.
         m.valid = est.valid && (run.usesImu || est.optical);
-        if (est.valid) {
+        if (m.valid) {
           auto ang = run.reference->angles(est.qCA);
           if (ang) m.measured = ang->radiographic;
-          m.valid = ang.ok();
+          m.valid = m.valid && ang.ok();
         }
         out.measurements.push_back(m);
       }
