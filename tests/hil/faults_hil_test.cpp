@@ -63,14 +63,9 @@ Recovery killAndRestart(LoopbackSystem& s, testing::ChildProcess& victim, double
 }
 
 TEST(HilFaults, KilledProgramsGoStaleFastAndResumeWithTheSameReference) {
-  HilOptions o;
-  o.name = "faults";
-  o.scenarioToml = kScenario;
-  auto sys = LoopbackSystem::start(o);
+  auto sys = LoopbackSystem::startTracking("faults", kScenario);
   ASSERT_TRUE(sys.ok()) << sys.error().describe();
   LoopbackSystem& s = **sys;
-  auto wf = s.runWorkflowToTracking();
-  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
   s.sleepUntilScenario(s.phaseStartS("reorient-1"));
   const auto before = s.nav();
   ASSERT_FALSE(before.empty());

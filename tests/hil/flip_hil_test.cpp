@@ -52,14 +52,9 @@ TEST(HilFlip, NearFrontalViewsFlipPlainIppeButNotTheReportedAngles) {
   f << "plain IPPE picks the wrong mirror pose in " << flips << " of " << trials << " noisy views";
   EXPECT_GT(flips, trials / 20) << "the scenario must challenge plain IPPE";
 
-  HilOptions o;
-  o.name = "flip";
-  o.scenarioToml = kScenario;
-  auto sys = LoopbackSystem::start(o);
+  auto sys = LoopbackSystem::startTracking("flip", kScenario);
   ASSERT_TRUE(sys.ok()) << sys.error().describe();
   LoopbackSystem& s = **sys;
-  auto wf = s.runWorkflowToTracking();
-  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
   s.sleepUntilScenario(nsToSec(s.scenario().duration()) - 0.3);
 
   double maxJumpRI = 0, maxJumpRA = 0;

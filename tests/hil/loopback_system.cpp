@@ -79,6 +79,18 @@ Result<std::unique_ptr<LoopbackSystem>> LoopbackSystem::start(const HilOptions& 
   return s;
 }
 
+Result<std::unique_ptr<LoopbackSystem>> LoopbackSystem::startTracking(const std::string& name,
+                                                                      const std::string& scenarioToml) {
+  HilOptions o;
+  o.name = name;
+  o.scenarioToml = scenarioToml;
+  PAONAV_ASSIGN_OR_RETURN(auto sys, start(o));
+  auto wf = sys->runWorkflowToTracking();
+  if (!wf) return Error(wf.error().code, wf.error().message + "\n" + sys->logs());
+  sys->workflow_ = *wf;
+  return sys;
+}
+
 LoopbackSystem::~LoopbackSystem() {
   stop_ = true;
   if (navThread_.joinable()) navThread_.join();

@@ -40,6 +40,10 @@ struct NavSample {
 class LoopbackSystem {
  public:
   static Result<std::unique_ptr<LoopbackSystem>> start(const HilOptions& options);
+  // start() and then the workflow up to tracking (runWorkflowToTracking); a
+  // refused step fails with the daemon's reason and the program logs.
+  static Result<std::unique_ptr<LoopbackSystem>> startTracking(const std::string& name,
+                                                               const std::string& scenarioToml);
   ~LoopbackSystem();
 
   const Scenario& scenario() const { return scenario_; }
@@ -62,6 +66,8 @@ class LoopbackSystem {
     v1::CommandReply calibration, registration, tracking;
   };
   Result<WorkflowReplies> runWorkflowToTracking();
+  // The replies of the workflow run by startTracking().
+  const WorkflowReplies& workflow() const { return workflow_; }
 
   // Nav states received so far (all of them since start or the last clear).
   std::vector<NavSample> nav() const;
@@ -99,6 +105,7 @@ class LoopbackSystem {
   std::optional<testing::ChildProcess> tracker_, marker_, daemon_;
   std::optional<Requester> requester_;
   uint64_t requestId_ = 1;
+  WorkflowReplies workflow_;
 
   std::atomic<bool> stop_{false};
   std::thread navThread_;

@@ -97,14 +97,9 @@ void sendGarbage(zmq::socket_t& pub, const std::string& topic, std::mt19937& rng
 }
 
 TEST(HilNetwork, PausedPublishersAndCorruptedBurstsAreSurvived) {
-  HilOptions o;
-  o.name = "network";
-  o.scenarioToml = kScenario;
-  auto sys = LoopbackSystem::start(o);
+  auto sys = LoopbackSystem::startTracking("network", kScenario);
   ASSERT_TRUE(sys.ok()) << sys.error().describe();
   LoopbackSystem& s = **sys;
-  auto wf = s.runWorkflowToTracking();
-  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
 
   // Pause each device's publisher for 1.5 s.
   std::ostringstream f;

@@ -21,14 +21,9 @@ const std::string kScenario = [] {
 }();
 
 TEST(HilOcclusion, ImuCarriesTheEstimateWithinTwoDegreesAndOpticalTrackingReturns) {
-  HilOptions o;
-  o.name = "occlusion";
-  o.scenarioToml = kScenario;
-  auto sys = LoopbackSystem::start(o);
+  auto sys = LoopbackSystem::startTracking("occlusion", kScenario);
   ASSERT_TRUE(sys.ok()) << sys.error().describe();
   LoopbackSystem& s = **sys;
-  auto wf = s.runWorkflowToTracking();
-  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
 
   const double from = s.phaseStartS("reorient-move-3");
   const double to = s.phaseEndS("reorient-6");

@@ -23,16 +23,10 @@ const std::string kScenario = [] {
 }();
 
 TEST(HilWorkflow, CalibrationRegistrationAndTwentyReorientationsWithinOneDegree) {
-  HilOptions o;
-  o.name = "workflow";
-  o.scenarioToml = kScenario;
-  auto sys = LoopbackSystem::start(o);
+  auto sys = LoopbackSystem::startTracking("workflow", kScenario);
   ASSERT_TRUE(sys.ok()) << sys.error().describe();
   LoopbackSystem& s = **sys;
-
-  auto wf = s.runWorkflowToTracking();
-  ASSERT_TRUE(wf.ok()) << wf.error().describe() << "\n" << s.logs();
-  const v1::CalibrationResult& cal = wf->calibration.calibration();
+  const v1::CalibrationResult& cal = s.workflow().calibration.calibration();
   auto qAI = fromProto(cal.q_a_i());
   ASSERT_TRUE(qAI.ok());
   const double calErr = rad2deg(angleBetween(*qAI, s.scenario().spec().qAI));
