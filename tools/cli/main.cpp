@@ -69,18 +69,26 @@ void printReply(const v1::CommandReply& r, bool json) {
   }
 }
 
-// Sends one command and prints the reply; returns the exit code.
-int oneShot(const Target& target, const v1::Command& cmd, bool json) {
+// Sends one command; on failure says why and returns nullopt (exit code
+// kExitUnreachable: the daemon did not answer).
+std::optional<v1::CommandReply> request(const Target& target, const v1::Command& cmd) {
   auto client = Client::connect(target);
   if (!client.ok()) {
     std::cerr << "paonav: " << client.error().message << "\n";
-    return kExitUnreachable;
+    return std::nullopt;
   }
   auto r = client->send(cmd);
   if (!r.ok()) {
     std::cerr << "paonav: " << r.error().message << "\n";
-    return kExitUnreachable;
+    return std::nullopt;
   }
+  return *r;
+}
+
+// Sends one command and prints the reply; returns the exit code.
+int oneShot(const Target& target, const v1::Command& cmd, bool json) {
+  auto r = request(target, cmd);
+  if (!r) return kExitUnreachable;
   printReply(*r, json);
   return exitCodeFor(*r);
 }
@@ -88,16 +96,8 @@ int oneShot(const Target& target, const v1::Command& cmd, bool json) {
 int runStatus(const Target& target, bool json) {
   v1::Command cmd;
   cmd.mutable_status();
-  auto client = Client::connect(target);
-  if (!client.ok()) {
-    std::cerr << "paonav: " << client.error().message << "\n";
-    return kExitUnreachable;
-  }
-  auto r = client->send(cmd);
-  if (!r.ok()) {
-    std::cerr << "paonav: " << r.error().message << "\n";
-    return kExitUnreachable;
-  }
+  auto r = request(target, cmd);
+  if (!r) return kExitUnreachable;
   if (json || !r->has_status()) {
     printReply(*r, true);
   } else {
