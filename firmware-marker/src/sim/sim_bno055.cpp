@@ -214,13 +214,18 @@ void SimBno055::corrupt(std::span<uint8_t> out) {
   ++stats_.corruptedReads;
 }
 
-Status SimBno055::readRegisters(uint8_t address, uint8_t reg, std::span<uint8_t> out) {
-  std::lock_guard lock(mutex_);
-  const TimeNs now = clock_.now();
+Status SimBno055::beginTransfer(uint8_t address, TimeNs now) {
   ++stats_.transfers;
   update(now);
   if (address != options_.address) return nack("its address (no device there)");
   if (resetLow_ || now < nackUntil_) return nack("(resetting or hung)");
+  return okStatus();
+}
+
+Status SimBno055::readRegisters(uint8_t address, uint8_t reg, std::span<uint8_t> out) {
+  std::lock_guard lock(mutex_);
+  const TimeNs now = clock_.now();
+  PAONAV_TRY(beginTransfer(address, now));
   auto& regs = page_ == 0 ? page0_ : page1_;
   for (size_t i = 0; i < out.size(); ++i) {
     const size_t a = static_cast<size_t>(reg) + i;
@@ -236,10 +241,7 @@ Status SimBno055::readRegisters(uint8_t address, uint8_t reg, std::span<uint8_t>
 Status SimBno055::writeRegisters(uint8_t address, uint8_t reg, std::span<const uint8_t> data) {
   std::lock_guard lock(mutex_);
   const TimeNs now = clock_.now();
-  ++stats_.transfers;
-  update(now);
-  if (address != options_.address) return nack("its address (no device there)");
-  if (resetLow_ || now < nackUntil_) return nack("(resetting or hung)");
+  PAONAV_TRY(beginTransfer(address, now));
   for (size_t i = 0; i < data.size(); ++i) writeOne(now, static_cast<uint8_t>(reg + i), data[i]);
   return okStatus();
 }

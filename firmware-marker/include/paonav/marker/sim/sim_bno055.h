@@ -114,6 +114,9 @@ class SimBno055 final : public i2c::I2cBus {
   uint8_t effectiveMode(TimeNs now) const;
   void corrupt(std::span<uint8_t> out);
   Status nack(const char* what);
+  // What every transfer does first (mutex held): count it, advance the chip
+  // to `now`, and NACK when the address is wrong or the chip is resetting/hung.
+  Status beginTransfer(uint8_t address, TimeNs now);
 
   Scenario scenario_;
   const Clock& clock_;
