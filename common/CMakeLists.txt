@@ -16,3 +16,10 @@ target_link_libraries(paonav_common
 if(TARGET cppzmq)
   target_link_libraries(paonav_common PUBLIC cppzmq)
 endif()
+
+# The session recording format (DESIGN §8): its own library so the firmwares
+# (and their arm64 cross build) do not need ISA-L, which computes the CRC32C.
+pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)
+add_library(paonav_recording STATIC src/crc32c.cpp src/recording_format.cpp src/recording_writer.cpp)
+add_library(paonav::recording ALIAS paonav_recording)
+target_link_libraries(paonav_recording PUBLIC paonav::common PRIVATE PkgConfig::ISAL paonav_build_flags)

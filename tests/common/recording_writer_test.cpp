@@ -1,0 +1,137 @@
+// The recording writer: what it appends is in the file in order, rotation
+// gives each file its own header, old files are pruned, and a directory it
+// cannot write is a reported problem, never a blocked or failed append.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "paonav/common/recording_format.h"
+#include "paonav/common/recording_writer.h"
+
+namespace paonav {
+namespace {
+
+std::filesystem::path freshDir(const std::string& name) {
+  auto d = std::filesystem::temp_directory_path() / ("paonav-rec-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+std::vector<std::filesystem::path> recFiles(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".rec") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+v1::RecordEnvelope imu(int i, size_t bytes = 100) {
+  v1::RecordEnvelope e;
+  e.set_kind(v1::RECORD_KIND_INPUT);
+  e.set_source("marker");
+  e.set_topic("imu");
+  e.set_receive_time_ns(i * 10'000'000LL);
+  e.set_payload(std::string(bytes, static_cast<char>(i)));
+  return e;
+}
+
+TEST(RecordingWriter, WritesEveryRecordInOrderWithTheHeader) {
+  const auto dir = freshDir("order");
+  v1::RecordingHeader h;
+  h.set_config_toml("x = 1\n");
+  {
+    RecordingWriter w({dir}, h);
+    for (int i = 0; i < 500; ++i) {
+      auto e = imu(i);
+      w.append(e);
+      EXPECT_EQ(e.sequence(), static_cast<uint64_t>(i + 1));
+    }
+    w.flush();
+    EXPECT_EQ(w.counters().written, 500u);
+    EXPECT_GE(w.counters().fsyncs, 1u);
+    EXPECT_TRUE(w.problem().empty()) << w.problem();
+  }
+  const auto files = recFiles(dir);
+  ASSERT_EQ(files.size(), 1u);
+  auto r = RecordingReader::fromFile(files[0].string());
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->header().config_toml(), "x = 1\n");
+  EXPECT_EQ(r->header().format(), kRecordingFormat);
+  EXPECT_EQ(r->header().first_sequence(), 1u);
+  v1::RecordEnvelope e;
+  for (int i = 0; i < 500; ++i) {
+    ASSERT_TRUE(r->next(&e));
+    EXPECT_EQ(e.receive_time_ns(), i * 10'000'000LL);
+  }
+  EXPECT_FALSE(r->next(&e));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RecordingWriter, RotatesBySizeAndKeepsTheNewestFiles) {
+  const auto dir = freshDir("rotate");
+  RecordingOptions o;
+  o.directory = dir;
+  o.maxBytes = 20'000;
+  o.keep = 3;
+  v1::RecordingHeader h;
+  uint64_t id = 0;
+  {
+    RecordingWriter w(o, h);
+    id = w.recordingId();
+    for (int i = 0; i < 600; ++i) {
+      auto e = imu(i, 200);
+      w.append(e);
+    }
+    w.flush();
+    EXPECT_GE(w.counters().files, 5u);
+  }
+  const auto files = recFiles(dir);
+  ASSERT_EQ(files.size(), 3u);
+  uint64_t expectFirst = 0;
+  uint32_t lastSegment = 0;
+  for (const auto& f : files) {
+    EXPECT_LE(std::filesystem::file_size(f), o.maxBytes);
+    auto r = RecordingReader::fromFile(f.string());
+    ASSERT_TRUE(r.ok());
+    EXPECT_EQ(r->header().recording_id(), id);
+    if (expectFirst) {
+      EXPECT_EQ(r->header().first_sequence(), expectFirst);
+      EXPECT_EQ(r->header().segment(), lastSegment + 1);
+    }
+    v1::RecordEnvelope e;
+    uint64_t last = 0;
+    while (r->next(&e)) last = e.sequence();
+    EXPECT_EQ(r->stats().badRecords, 0u);
+    expectFirst = last + 1;
+    lastSegment = r->header().segment();
+  }
+  EXPECT_EQ(expectFirst, 601u);  // the newest file ends with the last record
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RecordingWriter, AnUnwritableDirectoryIsAProblemNotAStop) {
+  const auto base = freshDir("unwritable");
+  std::filesystem::create_directories(base);
+  std::ofstream(base / "file") << "a file where the directory should be";
+  RecordingOptions o;
+  o.directory = base / "file" / "recordings";
+  RecordingWriter w(o, {});
+  for (int i = 0; i < 100; ++i) {
+    auto e = imu(i);
+    w.append(e);
+  }
+  w.flush();
+  EXPECT_EQ(w.counters().records, 100u);
+  EXPECT_EQ(w.counters().written, 0u);
+  EXPECT_EQ(w.counters().dropped, 100u);
+  EXPECT_NE(w.problem().find((base / "file" / "recordings").string()), std::string::npos) << w.problem();
+  EXPECT_NE(w.problem().find("Not a directory"), std::string::npos) << w.problem();
+  std::filesystem::remove_all(base);
+}
+
+}  // namespace
+}  // namespace paonav
