@@ -18,8 +18,10 @@
 #include "paonav/daemon/state_store.h"
 #include "paonav/host/tracking/tracking_reference.h"
 #include "paonav/v1/command.pb.h"
+#include "paonav/v1/health.pb.h"
 #include "paonav/v1/nav.pb.h"
 #include "paonav/testing/child_process.h"
+#include "replay.h"
 #include "test_support.h"
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -553,6 +555,74 @@ TEST(PaonavdProcess, ATamperedStateFileIsRefusedAtStartWithAWarning) {
     if (e["kind"] == "state_refused") audited = true;
   EXPECT_TRUE(audited);
   std::filesystem::remove_all(dir);
+}
+
+// Recording in the running daemon: a run with the fake devices (frames, IMU,
+// commands, timer publishes while the IMU is silent) replays to the same
+// nav states; an unwritable directory is a health warning, never a stop.
+TEST_F(RunningDaemon, ItsRecordingReplaysToTheSameNavStates) {
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
+  EXPECT_EQ(command([](v1::Command* c) { c->mutable_set_target()->set_inclination_deg(40); }).code(), v1::REPLY_CODE_OK);
+  (void)status();
+  devices_->imuOn = false;  // the timer publishes STALE
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_STALE; }));
+  devices_->imuOn = true;
+  int after = 0;
+  ASSERT_TRUE(pumpUntil([&](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED && ++after > 100; }));
+  stop_ = true;
+  thread_.join();
+  const auto file = daemon_->recorder()->currentFile();
+  daemon_.reset();  // writes what is queued
+  record::ReplayOptions o;
+  o.recording = file.string();
+  o.workDir = (dir_ / "replay").string();
+  auto r = record::runReplay(o);
+  ASSERT_TRUE(r.ok()) << r.error().describe();
+  EXPECT_TRUE(r->identicalRun()) << record::describe(*r);
+  EXPECT_EQ(r->replayedNav, r->recordedNav) << "a clean stop records every output";
+  EXPECT_GT(r->recordedNav, 100u);
+  std::cout << record::describe(*r);
+  // And it can fail: another stale timeout is another output.
+  o.set = {"input.stale_timeout_ms=1000"};
+  auto changed = record::runReplay(o);
+  ASSERT_TRUE(changed.ok()) << changed.error().describe();
+  EXPECT_GT(changed->modeMismatches, 0u) << record::describe(*changed);
+}
+
+class DaemonWithUnwritableRecording : public RunningDaemon {
+ protected:
+  void configure(DaemonConfig* c) override {
+    ASSERT_TRUE(writeFileAtomic(dir_ / "not-a-dir", "x").ok());
+    c->recording.directory = dir_ / "not-a-dir" / "recordings";
+    c->healthPeriodS = 0.2;
+  }
+};
+
+TEST_F(DaemonWithUnwritableRecording, IsAHealthWarningAndAnAuditEntryNeverAStop) {
+  auto health = Subscriber::connect({daemon_->navEndpoint()}, {"health"});
+  ASSERT_TRUE(health.ok());
+  std::optional<v1::DeviceHealth> warned;
+  const TimeNs end = MonotonicClock::instance().now() + secToNs(5);
+  while (!warned && MonotonicClock::instance().now() < end) {
+    devices_->step();
+    (void)nav_->receive(0);
+    auto m = health->receive(2);
+    if (!m.ok() || !*m) continue;
+    v1::DeviceHealth h;
+    if (h.ParseFromString((*m)->payload) && h.message().find("recording: ") != std::string::npos) warned = h;
+  }
+  ASSERT_TRUE(warned.has_value()) << "no health message named the recording problem";
+  EXPECT_NE(warned->message().find("not-a-dir"), std::string::npos) << warned->message();
+  EXPECT_NE(warned->level(), v1::HEALTH_LEVEL_OK);
+  EXPECT_GT(warned->counters().at("recording_dropped"), 0u);
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }))
+      << "navigation goes on";
+  stop_ = true;
+  thread_.join();
+  bool audited = false;
+  for (const auto& e : auditEntries(dir_ / "state" / "audit" / "audit.jsonl"))
+    if (e["kind"] == "recording_failed") audited = true;
+  EXPECT_TRUE(audited);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <utility>
 
 #include "paonav/common/log.h"
 #include "paonav/common/proto_util.h"
@@ -54,8 +55,23 @@ ClockEstimate ClockSync::estimate() const {
 
 TimeNs ClockSync::toHost(TimeNs deviceTime) const { return deviceTime - estimate().offsetNs; }
 
-ClockProber::ClockProber(std::string endpoint, ClockSync* sync, double periodMs, double timeoutMs, SocketOptions options)
-    : endpoint_(std::move(endpoint)), options_(std::move(options)), sync_(sync), periodMs_(periodMs), timeoutMs_(timeoutMs) {
+void ProbeInbox::push(const ProbeResult& r) {
+  std::lock_guard lock(mutex_);
+  results_.push_back(r);
+}
+
+std::vector<ProbeResult> ProbeInbox::take() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(results_, {});
+}
+
+void applyProbe(ClockSync& sync, const ProbeResult& r) {
+  if (r.timeout) sync.addTimeout();
+  else sync.addProbe(r.t1, r.t2, r.t3, r.t4, r.sessionId);
+}
+
+ClockProber::ClockProber(std::string endpoint, ProbeInbox* inbox, double periodMs, double timeoutMs, SocketOptions options)
+    : endpoint_(std::move(endpoint)), options_(std::move(options)), inbox_(inbox), periodMs_(periodMs), timeoutMs_(timeoutMs) {
   if (!endpoint_.empty()) thread_ = std::thread([this] { run(); });
 }
 
@@ -85,13 +101,13 @@ void ClockProber::run() {
       v1::DeviceReply r;
       if (parseMessage(*reply, &r, 4096).ok() && r.has_clock_echo() && r.clock_echo().probe_id() == id) {
         const auto& e = r.clock_echo();
-        sync_->addProbe(t1, e.device_receive_ns(), e.device_send_ns(), t4, e.session_id());
+        inbox_->push({false, t1, e.device_receive_ns(), e.device_send_ns(), t4, e.session_id()});
         warnedTimeout = false;
       } else {
         PAONAV_LOG(kWarn, "clock") << endpoint_ << ": unexpected reply to a clock probe";
       }
     } else {
-      sync_->addTimeout();
+      inbox_->push({true});
       if (!warnedTimeout) {
         PAONAV_LOG(kDebug, "clock") << endpoint_ << ": " << reply.error().describe();
       }

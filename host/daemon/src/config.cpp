@@ -96,6 +96,13 @@ Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc) {
   g.markerMaxAgeS = r.number("igtl.marker_max_age_s", g.markerMaxAgeS, {0.001, 10});
   g.statusPeriodS = r.number("igtl.status_period_s", g.statusPeriodS, {0.05, 3600});
 
+  RecordingConfig& rec = c.recording;
+  rec.enabled = r.boolean("recording.enabled", rec.enabled);
+  rec.directory = r.string("recording.directory", rec.directory.string());
+  rec.maxBytes = r.integer("recording.max_bytes", rec.maxBytes, {1 << 20, int64_t{1} << 40});
+  rec.fsyncIntervalMs = r.number("recording.fsync_interval_ms", rec.fsyncIntervalMs, {10, 60000});
+  rec.keep = static_cast<int>(r.integer("recording.keep", rec.keep, {0, 100000}));
+
   PAONAV_TRY(r.finish());
   for (const auto& [key, name] : {std::pair{"igtl.fragment_device", &g.fragmentDevice},
                                   std::pair{"igtl.marker_device", &g.markerDevice},

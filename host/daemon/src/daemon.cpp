@@ -69,7 +69,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(DaemonConfig config, PipelineFact
   return d;
 }
 
-Status Daemon::init() {
+Status Daemon::initCore() {
   PAONAV_ASSIGN_OR_RETURN(calibrated_, loadIntrinsicsFile(config_.intrinsicsFile));
   auto& o = pipelineOptions_;
   o.intrinsics = calibrated_;
@@ -100,6 +100,7 @@ Status Daemon::init() {
   so.keyFile = config_.stateKeyFile;
   so.t0MaxAgeS = static_cast<int64_t>(config_.t0MaxAgeH * 3600.0);
   so.sameBootOnly = config_.sameBootOnly;
+  so.unixNow = unixNow_;
   auto opened = StateStore::open(config_.stateDir, so);
   if (!opened.ok()) return opened.error().wrap("state directory");
   StateStore store = std::move(opened).value();
@@ -132,7 +133,11 @@ Status Daemon::init() {
     if (n.refused) securityEvent("state_refused", {{"detail", n.text}});
     else PAONAV_LOG(kInfo, "state") << n.text;
   }
+  return okStatus();
+}
 
+Status Daemon::init() {
+  PAONAV_TRY(initCore());
   PAONAV_TRY(loadSecurity());
   // Watchers and commanders may read the nav stream; only commanders may command.
   PAONAV_ASSIGN_OR_RETURN(SocketOptions navOptions, security_.server({}, "nav", {KeyRole::kWatch, KeyRole::kCommand}));
@@ -156,9 +161,9 @@ Status Daemon::init() {
   PAONAV_ASSIGN_OR_RETURN(Subscriber ms, Subscriber::connect({config_.marker.data}, {"imu", "health", "command"}, imu));
   markerSub_.emplace(std::move(ms));
   markerLink_.setAuthenticated(markerSub_->encrypted());
-  trackerProber_ = std::make_unique<ClockProber>(config_.tracker.control, &trackerClock_, config_.clockProbePeriodMs,
+  trackerProber_ = std::make_unique<ClockProber>(config_.tracker.control, &trackerProbes_, config_.clockProbePeriodMs,
                                                  config_.clockProbeTimeoutMs, security_.client({}, trackerKey_));
-  markerProber_ = std::make_unique<ClockProber>(config_.marker.control, &markerClock_, config_.clockProbePeriodMs,
+  markerProber_ = std::make_unique<ClockProber>(config_.marker.control, &markerProbes_, config_.clockProbePeriodMs,
                                                 config_.clockProbeTimeoutMs, security_.client({}, markerKey_));
   if (config_.igtl.enabled) {
     PAONAV_ASSIGN_OR_RETURN(igtl_, IgtlServer::start(config_.igtl));
@@ -171,6 +176,8 @@ Status Daemon::init() {
   if (!security_.curve()) {
     PAONAV_LOG(kWarn, "security") << "plaintext links: anyone on the network can read the nav stream and send commands";
   }
+  encrypted_ = {trackerSub_->encrypted(), markerSub_->encrypted(), nav_->encrypted(), commands_->encrypted()};
+  startRecording();
   return okStatus();
 }
 
@@ -232,47 +239,64 @@ void Daemon::serveCommands() {
     if (!r.ok() || !*r) return;
     // Authenticated by the ZAP handler, not taken from the request (DESIGN §7).
     const CommandOrigin origin{commands_->lastPeer().userId, commands_->lastPeer().address};
-    ++counters_.commands;
-    v1::Command c;
-    v1::CommandReply reply;
-    if (auto st = parseMessage(**r, &c, kMaxCommandBytes); !st.ok()) {
-      ++counters_.commandsMalformed;
-      reply.set_code(v1::REPLY_CODE_INVALID_ARGUMENT);
-      reply.set_message("not a paonav.v1.Command: " + st.error().message);
-      securityEvent("command_malformed", {{"key_id", origin.keyId}, {"peer", origin.peerAddress},
-                                          {"bytes", std::to_string((**r).size())}, {"error", st.error().message}});
-    } else {
-      const TimeNs now = clock_.now();
-      const auto before = workflow_->auditState();
-      reply = workflow_->handle(c, inputCondition(now));
-      if (reply.has_status()) {
-        // The workflow knows the state; the daemon adds what only it knows.
-        auto* nav = reply.mutable_status()->mutable_nav();
-        *nav = workflow_->navState(lastImuHost_ >= 0 ? lastImuHost_ : now, inputCondition(now));
-        navStamper_.stamp(nav->mutable_header(), lastImuHost_ >= 0 ? lastImuHost_ : now, clock_);
-        trackerLink_.fill(nav->mutable_tracker(), now, msToNs(config_.staleTimeoutMs));
-        markerLink_.fill(nav->mutable_marker(), now, msToNs(config_.staleTimeoutMs));
-        nav->mutable_tracker()->set_encrypted(trackerSub_->encrypted());
-        nav->mutable_marker()->set_encrypted(markerSub_->encrypted());
-        reply.mutable_status()->set_nav_encrypted(nav_->encrypted());
-        reply.mutable_status()->set_command_encrypted(commands_->encrypted());
-        reply.mutable_status()->set_client_key_id(origin.keyId);
-      }
-      // Polling (status, calibration progress) stays out of the journal.
-      const bool polling = c.has_status() || (c.has_calibrate() && c.calibrate().action() == v1::CALIBRATION_ACTION_PROGRESS);
-      const std::string from = origin.keyId.empty() ? "" : " (from " + origin.keyId + " at " + origin.peerAddress + ")";
-      if (polling) {
-        PAONAV_LOG(kDebug, "command") << commandName(c) << from << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
-      } else {
-        PAONAV_LOG(kInfo, "command") << commandName(c) << from << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
-        auditCommand(c, origin, "command_port", reply, before, workflow_->auditState());
-      }
-    }
+    const v1::CommandReply reply = onCommand(**r, origin, clock_.now());
     if (auto st = commands_->reply(reply.SerializeAsString()); !st.ok()) {
       PAONAV_LOG(kWarn, "command") << st.error().describe();
     }
     systemd_.status(workflow_->summary());
   }
+}
+
+v1::CommandReply Daemon::onCommand(const std::string& request, const CommandOrigin& origin, TimeNs now) {
+  if (recorder_) {
+    v1::RecordEnvelope e;
+    e.set_kind(v1::RECORD_KIND_COMMAND);
+    e.set_receive_time_ns(now);
+    e.set_source("command");
+    e.set_topic("command");
+    e.set_payload(request);
+    e.set_peer_key_id(origin.keyId);
+    e.set_peer_address(origin.peerAddress);
+    recorder_->append(e);
+  }
+  ++counters_.commands;
+  v1::Command c;
+  v1::CommandReply reply;
+  if (auto st = parseMessage(request, &c, kMaxCommandBytes); !st.ok()) {
+    ++counters_.commandsMalformed;
+    reply.set_code(v1::REPLY_CODE_INVALID_ARGUMENT);
+    reply.set_message("not a paonav.v1.Command: " + st.error().message);
+    securityEvent("command_malformed", {{"key_id", origin.keyId}, {"peer", origin.peerAddress},
+                                        {"bytes", std::to_string(request.size())}, {"error", st.error().message}});
+  } else {
+    const auto before = workflow_->auditState();
+    reply = workflow_->handle(c, inputCondition(now));
+    if (reply.has_status()) {
+      // The workflow knows the state; the daemon adds what only it knows.
+      auto* nav = reply.mutable_status()->mutable_nav();
+      *nav = workflow_->navState(lastImuHost_ >= 0 ? lastImuHost_ : now, inputCondition(now));
+      navStamper_.stamp(nav->mutable_header(), lastImuHost_ >= 0 ? lastImuHost_ : now, clock_);
+      trackerLink_.fill(nav->mutable_tracker(), now, msToNs(config_.staleTimeoutMs));
+      markerLink_.fill(nav->mutable_marker(), now, msToNs(config_.staleTimeoutMs));
+      nav->mutable_tracker()->set_encrypted(encrypted_.tracker);
+      nav->mutable_marker()->set_encrypted(encrypted_.marker);
+      reply.mutable_status()->set_nav_encrypted(encrypted_.nav);
+      reply.mutable_status()->set_command_encrypted(encrypted_.command);
+      reply.mutable_status()->set_client_key_id(origin.keyId);
+    }
+    // Polling (status, calibration progress) stays out of the journal.
+    const bool polling = c.has_status() || (c.has_calibrate() && c.calibrate().action() == v1::CALIBRATION_ACTION_PROGRESS);
+    const std::string from = origin.keyId.empty() ? "" : " (from " + origin.keyId + " at " + origin.peerAddress + ")";
+    if (polling) {
+      PAONAV_LOG(kDebug, "command") << commandName(c) << from << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+    } else {
+      PAONAV_LOG(kInfo, "command") << commandName(c) << from << " -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+      auditCommand(c, origin, "command_port", reply, before, workflow_->auditState());
+    }
+  }
+  if (replay_ && replay_->reply) replay_->reply(reply);
+  record(v1::RECORD_KIND_COMMAND_REPLY, "host", "reply", reply.SerializeAsString(), now);
+  return reply;
 }
 
 void Daemon::publishNav(TimeNs t, TimeNs now) {
@@ -292,9 +316,14 @@ void Daemon::publishNav(TimeNs t, TimeNs now) {
   const TimeNs timeout = msToNs(config_.staleTimeoutMs);
   trackerLink_.fill(nav.mutable_tracker(), now, timeout);
   markerLink_.fill(nav.mutable_marker(), now, timeout);
-  nav.mutable_tracker()->set_encrypted(trackerSub_->encrypted());
-  nav.mutable_marker()->set_encrypted(markerSub_->encrypted());
-  (void)nav_->publish("nav", nav);
+  nav.mutable_tracker()->set_encrypted(encrypted_.tracker);
+  nav.mutable_marker()->set_encrypted(encrypted_.marker);
+  if (replay_) {
+    if (replay_->nav) replay_->nav(nav);
+  } else {
+    (void)nav_->publish("nav", nav);
+  }
+  if (recorder_) record(v1::RECORD_KIND_NAV, "host", "nav", nav.SerializeAsString(), now);
   if (igtl_) igtl_->offer(nav, now);
   ++counters_.navPublished;
   lastNavPublish_ = now;
@@ -313,6 +342,12 @@ void Daemon::publishHealth(TimeNs now) {
     // A warning, never a stop: the nav output does not depend on the audit trail.
     if (h.level() == v1::HEALTH_LEVEL_OK) h.set_level(v1::HEALTH_LEVEL_DEGRADED);
     h.set_message(h.message() + (h.message().empty() ? "" : "; ") + "audit log not writable: " + auditProblem_);
+  }
+  checkRecording();
+  if (!recordingProblem_.empty()) {
+    // As for the audit log: navigation goes on without its record.
+    if (h.level() == v1::HEALTH_LEVEL_OK) h.set_level(v1::HEALTH_LEVEL_DEGRADED);
+    h.set_message(h.message() + (h.message().empty() ? "" : "; ") + "recording: " + recordingProblem_);
   }
   h.set_uptime_s(nsToSec(now - started_));
   h.set_version(PAONAV_VERSION);
@@ -338,6 +373,13 @@ void Daemon::publishHealth(TimeNs now) {
   c["audit_failures"] = audit_->failures();
   c["audit_suppressed"] = audit_->suppressed();
   c["nav_published"] = counters_.navPublished;
+  if (recorder_) {
+    const auto rc = recorder_->counters();
+    c["recording_records"] = rc.records;
+    c["recording_written"] = rc.written;
+    c["recording_dropped"] = rc.dropped;
+    c["recording_files"] = rc.files;
+  }
   c["pipeline_rebuilds"] = counters_.pipelineRebuilds;
   c["frames_size_refused"] = counters_.framesSizeRefused;
   c["imu_epoch_changes"] = counters_.imuEpochChanges;
@@ -399,6 +441,7 @@ Status Daemon::run(const std::atomic<bool>* stop) {
     auto ready = pollReadable(sockets, 5);
     if (!ready.ok()) return ready.error();
     TimeNs now = clock_.now();
+    applyProbes(now);
     drainMarker(now);
     drainTracker(now);
     now = clock_.now();
@@ -410,7 +453,10 @@ Status Daemon::run(const std::atomic<bool>* stop) {
     // The IMU drives the nav output; when it is silent a timer keeps the
     // clients informed (STALE) at the same rate.
     const bool imuSilent = lastImuReceived_ < 0 || now - lastImuReceived_ > navPeriod + navPeriod / 2;
-    if (imuSilent && (lastNavPublish_ < 0 || now - lastNavPublish_ >= navPeriod)) publishNav(now, now);
+    if (imuSilent && (lastNavPublish_ < 0 || now - lastNavPublish_ >= navPeriod)) {
+      record(v1::RECORD_KIND_NAV_TIMER, "host", "timer", {}, now);
+      publishNav(now, now);
+    }
     if (lastHealth_ < 0 || now - lastHealth_ >= healthPeriod) {
       navRateHz_ = static_cast<double>(counters_.navPublished - lastNavCount) / std::max(1e-3, nsToSec(now - rateWindowStart));
       lastNavCount = counters_.navPublished;

@@ -212,50 +212,60 @@ void Daemon::onImuMessage(const std::string& payload, TimeNs now) {
   publishNav(m.t, now);
 }
 
+void Daemon::onUnreadable(DeviceLink& link, const std::string& error, TimeNs now) {
+  record(v1::RECORD_KIND_INPUT_UNREADABLE, link.name(), error, {}, now);
+  link.reject();  // not [topic, payload]
+  if (&link == &trackerLink_) ++counters_.framesRejected;
+  inputSecurityEvent("malformed_message", link, error, now);
+}
+
 void Daemon::drainMarker(TimeNs now) {
   for (;;) {
     auto r = markerSub_->receive(0);
     if (!r.ok()) {
-      markerLink_.reject();  // not [topic, payload]
-      inputSecurityEvent("malformed_message", markerLink_, r.error().message, now);
+      onUnreadable(markerLink_, r.error().message, now);
       continue;
     }
     if (!*r) break;
-    const Message& msg = **r;
-    if (msg.topic == "imu") {
-      onImuMessage(msg.payload, now);
-    } else if (msg.topic == "health") {
-      v1::DeviceHealth h;
-      if (!parseMessage(msg.payload, &h, kMaxHealthBytes).ok()) {
-        markerLink_.reject();
-        inputSecurityEvent("malformed_message", markerLink_, "health message not parsed", now);
-        continue;
-      }
-      if (markerLink_.observe("health", h.header(), now, false) == LinkVerdict::kAccepted) markerLink_.setHealth(h, now);
-    } else if (msg.topic == "command") {
-      v1::Command c;
-      if (!parseMessage(msg.payload, &c, kMaxCommandBytes).ok()) {
-        markerLink_.reject();
-        inputSecurityEvent("malformed_message", markerLink_, "command message not parsed", now);
-        continue;
-      }
-      if (markerLink_.observe("command", c.header(), now, false) != LinkVerdict::kAccepted) continue;
-      if (!c.has_register_app()) {
-        // The marker's button only ever asks for registration.
-        markerLink_.reject();
-        PAONAV_LOG(kWarn, "marker") << "ignored a marker command that is not register_app";
-        continue;
-      }
-      ++counters_.buttonCommands;
-      const auto before = workflow_->auditState();
-      const auto reply = workflow_->handle(c, inputCondition(now));
-      PAONAV_LOG(kInfo, "marker") << "button: register_app -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
-      // The marker's own link, authenticated (when CURVE is on) by its pinned key.
-      auditCommand(c, CommandOrigin{"", config_.marker.data}, "marker_button", reply, before, workflow_->auditState());
-    } else {
+    record(v1::RECORD_KIND_INPUT, "marker", (**r).topic, (**r).payload, now);
+    onMarkerMessage(**r, now);
+  }
+}
+
+void Daemon::onMarkerMessage(const Message& msg, TimeNs now) {
+  if (msg.topic == "imu") {
+    onImuMessage(msg.payload, now);
+  } else if (msg.topic == "health") {
+    v1::DeviceHealth h;
+    if (!parseMessage(msg.payload, &h, kMaxHealthBytes).ok()) {
       markerLink_.reject();
-      inputSecurityEvent("malformed_message", markerLink_, "unknown topic", now);
+      inputSecurityEvent("malformed_message", markerLink_, "health message not parsed", now);
+      return;
     }
+    if (markerLink_.observe("health", h.header(), now, false) == LinkVerdict::kAccepted) markerLink_.setHealth(h, now);
+  } else if (msg.topic == "command") {
+    v1::Command c;
+    if (!parseMessage(msg.payload, &c, kMaxCommandBytes).ok()) {
+      markerLink_.reject();
+      inputSecurityEvent("malformed_message", markerLink_, "command message not parsed", now);
+      return;
+    }
+    if (markerLink_.observe("command", c.header(), now, false) != LinkVerdict::kAccepted) return;
+    if (!c.has_register_app()) {
+      // The marker's button only ever asks for registration.
+      markerLink_.reject();
+      PAONAV_LOG(kWarn, "marker") << "ignored a marker command that is not register_app";
+      return;
+    }
+    ++counters_.buttonCommands;
+    const auto before = workflow_->auditState();
+    const auto reply = workflow_->handle(c, inputCondition(now));
+    PAONAV_LOG(kInfo, "marker") << "button: register_app -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
+    // The marker's own link, authenticated (when CURVE is on) by its pinned key.
+    auditCommand(c, CommandOrigin{"", config_.marker.data}, "marker_button", reply, before, workflow_->auditState());
+  } else {
+    markerLink_.reject();
+    inputSecurityEvent("malformed_message", markerLink_, "unknown topic", now);
   }
 }
 
@@ -264,31 +274,42 @@ void Daemon::drainTracker(TimeNs now) {
   for (;;) {
     auto r = trackerSub_->receive(0);
     if (!r.ok()) {
-      trackerLink_.reject();
-      ++counters_.framesRejected;
-      inputSecurityEvent("malformed_message", trackerLink_, r.error().message, now);
+      onUnreadable(trackerLink_, r.error().message, now);
       continue;
     }
     if (!*r) break;
     Message& msg = **r;
     if (msg.topic == "frame") {
       ++counters_.framesReceived;
-      if (newest) ++counters_.framesSuperseded;
-      newest = std::move(msg);
-    } else if (msg.topic == "health") {
-      v1::DeviceHealth h;
-      if (!parseMessage(msg.payload, &h, kMaxHealthBytes).ok()) {
-        trackerLink_.reject();
-        inputSecurityEvent("malformed_message", trackerLink_, "health message not parsed", now);
-        continue;
+      if (newest) {
+        ++counters_.framesSuperseded;
+        record(v1::RECORD_KIND_FRAME_SUPERSEDED, "tracker", newest->topic, newest->payload, now);
       }
-      if (trackerLink_.observe("health", h.header(), now, false) == LinkVerdict::kAccepted) trackerLink_.setHealth(h, now);
+      newest = std::move(msg);
     } else {
-      trackerLink_.reject();
-      inputSecurityEvent("malformed_message", trackerLink_, "unknown topic", now);
+      record(v1::RECORD_KIND_INPUT, "tracker", msg.topic, msg.payload, now);
+      onTrackerMessage(msg, now);
     }
   }
-  if (newest) processFrame(*newest, now);
+  if (newest) {
+    record(v1::RECORD_KIND_INPUT, "tracker", newest->topic, newest->payload, now);
+    processFrame(*newest, now);
+  }
+}
+
+void Daemon::onTrackerMessage(const Message& msg, TimeNs now) {
+  if (msg.topic == "health") {
+    v1::DeviceHealth h;
+    if (!parseMessage(msg.payload, &h, kMaxHealthBytes).ok()) {
+      trackerLink_.reject();
+      inputSecurityEvent("malformed_message", trackerLink_, "health message not parsed", now);
+      return;
+    }
+    if (trackerLink_.observe("health", h.header(), now, false) == LinkVerdict::kAccepted) trackerLink_.setHealth(h, now);
+  } else {
+    trackerLink_.reject();
+    inputSecurityEvent("malformed_message", trackerLink_, "unknown topic", now);
+  }
 }
 
 void Daemon::processFrame(const Message& m, TimeNs now) {

@@ -16,6 +16,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "paonav/common/clock.h"
 #include "paonav/common/transport.h"
@@ -54,13 +55,36 @@ class ClockSync {
   uint64_t probeCount_ = 0, timeoutCount_ = 0;
 };
 
+// One probe's outcome, as the prober measured it (t1..t4 as in addProbe).
+struct ProbeResult {
+  bool timeout = false;
+  TimeNs t1 = 0, t2 = 0, t3 = 0, t4 = 0;
+  uint64_t sessionId = 0;
+};
+
+// Where a prober thread leaves its results for the loop, which takes them at
+// one point of its iteration: the offsets the processing sees change only
+// there, so a recording of what was taken (and when) replays exactly.
+class ProbeInbox {
+ public:
+  void push(const ProbeResult& r);
+  std::vector<ProbeResult> take();
+
+ private:
+  std::mutex mutex_;
+  std::vector<ProbeResult> results_;
+};
+
+// Applies a probe result the loop took from its inbox.
+void applyProbe(ClockSync& sync, const ProbeResult& r);
+
 // Probes one device's control socket every periodMs on its own thread (a
 // REQ round trip must never stall the processing loop). Stops and joins on
 // destruction.
 class ClockProber {
  public:
   // options: the REQ socket's (CURVE client pinned to the device's key, or plaintext).
-  ClockProber(std::string endpoint, ClockSync* sync, double periodMs, double timeoutMs, SocketOptions options = {});
+  ClockProber(std::string endpoint, ProbeInbox* inbox, double periodMs, double timeoutMs, SocketOptions options = {});
   ~ClockProber();
   ClockProber(const ClockProber&) = delete;
   ClockProber& operator=(const ClockProber&) = delete;
@@ -69,7 +93,7 @@ class ClockProber {
   void run();
   std::string endpoint_;
   SocketOptions options_;
-  ClockSync* sync_;
+  ProbeInbox* inbox_;
   double periodMs_, timeoutMs_;
   std::atomic<bool> stop_{false};
   std::thread thread_;

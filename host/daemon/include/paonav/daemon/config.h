@@ -34,6 +34,15 @@ struct IgtlConfig {
   double statusPeriodS = 1.0;       // STATUS repeated this often (and on every change)
 };
 
+// [recording] The session recording (DESIGN §8, common/recording_writer.h).
+struct RecordingConfig {
+  bool enabled = true;
+  std::filesystem::path directory;       // empty: <state dir>/recordings
+  int64_t maxBytes = 256ll << 20;        // a file is rotated before it grows past this
+  double fsyncIntervalMs = 1000.0;       // what a power cut can lose, at most
+  int keep = 20;                         // recording files kept in the directory (0: all)
+};
+
 struct DaemonConfig {
   // [tracker] / [marker]
   DeviceEndpoints tracker{"tcp://localhost:5550", "tcp://localhost:5552"};
@@ -116,10 +125,18 @@ struct DaemonConfig {
   double navRateHz = 100.0;  // timer rate while the IMU is silent (IMU samples drive it otherwise)
   double healthPeriodS = 1.0;
   IgtlConfig igtl;
+  RecordingConfig recording;
 };
 
 // Reads a TOML document into a config, starting from the defaults above.
 Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc);
 Result<DaemonConfig> loadDaemonConfig(const std::filesystem::path& path);
+
+// The options that decide what the processing does with its inputs (plan,
+// fusion, input integrity, calibration, registration, tracking, nav timer),
+// as TOML that readDaemonConfig reads back to the same values (doubles with
+// 17 digits): a recording's header, so a replay runs the same configuration.
+// Endpoints, keys and file paths are left out: they name this machine.
+std::string processingConfigToml(const DaemonConfig& config);
 
 }  // namespace paonav::daemon

@@ -10,6 +10,13 @@
 // too if older than input.max_frame_age_ms, decode (TurboJPEG) and process
 // it; answer commands; when the IMU is silent publish on a timer so STALE is
 // visible; health once a second; systemd watchdog.
+//
+// The sockets only deliver: every message, command, probe result and timer
+// firing goes through one handler (onMarkerMessage, processFrame,
+// onCommand, applyProbes, publishNav) with the host time the loop took, and
+// is recorded with that time (daemon_recording.cpp). A replay daemon
+// (createReplay) has no sockets: feed() hands the recorded events to the
+// same handlers, so the recorded nav states come out again.
 
 #include <atomic>
 #include <functional>
@@ -22,6 +29,7 @@
 
 #include "paonav/common/clock.h"
 #include "paonav/common/proto_util.h"
+#include "paonav/common/recording_writer.h"
 #include "paonav/common/result.h"
 #include "paonav/common/transport.h"
 #include "paonav/daemon/audit_log.h"
@@ -34,6 +42,7 @@
 #include "paonav/daemon/workflow.h"
 #include "paonav/host/pipeline.h"
 #include "paonav/v1/nav.pb.h"
+#include "paonav/v1/recording.pb.h"
 
 namespace paonav::daemon {
 
@@ -67,6 +76,13 @@ struct DaemonCounters {
   uint64_t securityEvents = 0, securityEventsSuppressed = 0;
 };
 
+// What a replay daemon reports: each nav state it would have published, and
+// each command reply.
+struct ReplayObserver {
+  std::function<void(const v1::NavState&)> nav;
+  std::function<void(const v1::CommandReply&)> reply;
+};
+
 class Daemon {
  public:
   // Loads the intrinsics, creates the pipeline (factory: host::Pipeline::create
@@ -83,12 +99,43 @@ class Daemon {
   const DaemonCounters& counters() const { return counters_; }
   const std::vector<std::string>& restoreNotes() const { return restoreNotes_; }
   const AuditLog& auditLog() const { return *audit_; }
+  // The session recording ([recording]); null when disabled.
+  const RecordingWriter* recorder() const { return recorder_.get(); }
+
+  // A daemon without sockets for paonav-replay: the configuration is the
+  // caller's (normally readDaemonConfig of header.config_toml, options on
+  // top), the state restored at start is the header's, written with a fresh
+  // key into config.stateDir (an empty scratch directory), and the intrinsics
+  // are config.intrinsicsFile. Time is `clock`: the caller sets it to each
+  // record's receive time before feed().
+  static Result<std::unique_ptr<Daemon>> createReplay(DaemonConfig config, const v1::RecordingHeader& header,
+                                                      const Clock& clock, ReplayObserver observer);
+  // One recorded event (inputs, commands, probes, timer firings) through the
+  // handlers the live loop uses; recorded outputs are ignored.
+  void feed(const v1::RecordEnvelope& e);
 
  private:
   Daemon(DaemonConfig config, PipelineFactory factory, const Clock& clock);
   Status init();
+  // Pipeline, audit log, state store and workflow (restored): everything but sockets.
+  Status initCore();
   void drainMarker(TimeNs now);
   void drainTracker(TimeNs now);
+  // The handlers of one message each, shared by the loop and feed().
+  void onMarkerMessage(const Message& msg, TimeNs now);
+  void onTrackerMessage(const Message& msg, TimeNs now);
+  void onUnreadable(DeviceLink& link, const std::string& error, TimeNs now);
+  v1::CommandReply onCommand(const std::string& request, const CommandOrigin& origin, TimeNs now);
+  // Takes the probers' results into the clock estimates (recorded).
+  void applyProbes(TimeNs now);
+  // Recording (daemon_recording.cpp): the header once the state is restored,
+  // then one envelope per event; nothing when disabled or replaying.
+  void startRecording();
+  void record(v1::RecordKind kind, std::string_view source, std::string_view topic, std::string_view payload,
+              TimeNs now);
+  // Health's part of the recording: a warning (and one audit entry per
+  // problem) while records are lost.
+  void checkRecording();
   // Re-connects a device that stayed silent (see Subscriber::reconnect).
   void healLinks(TimeNs now);
   void processFrame(const Message& m, TimeNs now);
@@ -134,7 +181,16 @@ class Daemon {
   TimeNs trackerReconnect_ = 0, markerReconnect_ = 0;  // last heal attempt, host ns
   DeviceLink trackerLink_{"tracker"}, markerLink_{"marker"};
   ClockSync trackerClock_, markerClock_;
+  ProbeInbox trackerProbes_, markerProbes_;
   std::unique_ptr<ClockProber> trackerProber_, markerProber_;
+  // CURVE on each link (the nav state reports it): from the sockets, or the recording.
+  struct Encryption {
+    bool tracker = false, marker = false, nav = false, command = false;
+  } encrypted_;
+  std::unique_ptr<RecordingWriter> recorder_;
+  std::string recordingProblem_;   // the last one reported (health, audit)
+  std::optional<ReplayObserver> replay_;  // set: a replay daemon, no sockets
+  std::function<int64_t()> unixNow_;      // the state store's clock (replay: the recording's)
   JpegDecoder jpeg_;
   GrayImage image_;
   SystemdNotifier systemd_;

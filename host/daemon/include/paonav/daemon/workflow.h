@@ -102,6 +102,11 @@ class Workflow {
   v1::NavState navState(TimeNs t, const InputCondition& input) const;
   v1::StatusReply status(TimeNs t, const InputCondition& input) const;
 
+  // The records in force (a recording's header names them).
+  const std::optional<v1::CalibrationRecord>& calibrationRecord() const { return calibration_; }
+  const std::optional<v1::RegistrationRecord>& registrationRecord() const { return registration_; }
+  const std::optional<v1::TrackingReferenceRecord>& trackingRecord() const { return tracking_; }
+
   bool calibrated() const { return calibration_.has_value(); }
   bool registered() const { return registration_.has_value(); }
   bool tracking() const { return tracking_.has_value(); }
