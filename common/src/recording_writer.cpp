@@ -60,7 +60,10 @@ void RecordingWriter::append(v1::RecordEnvelope& envelope) {
   std::unique_lock lock(mutex_);
   envelope.set_sequence(nextSequence_++);
   ++counters_.records;
+  lock.unlock();
+  // Serialized and framed outside the lock: the writer thread never waits for a frame's CRC.
   std::string bytes = frameRecord(envelope);
+  lock.lock();
   if (counters_.queuedBytes + bytes.size() > options_.maxQueuedBytes) {
     ++counters_.dropped;
     if (problem_.empty()) problem_ = "the disk does not keep up: records dropped";

@@ -73,10 +73,13 @@ TEST(HilRecording, KilledDaemonsRecordingReadsToItsLastRecordAndBothRunsReplayId
   s.sleepUntilScenario(s.phaseEndS("reorient-2"));
   s.daemon().signal(SIGKILL);
   ASSERT_TRUE(s.daemon().wait(std::chrono::seconds(5)).has_value());
+  // Started again at once: it restores calibration, registration and t0 and tracks on.
+  ASSERT_TRUE(s.restartDaemon().ok());
+  const TimeNs restarted = MonotonicClock::instance().now();
 
   auto files = record::listRecordingFiles(dir);
   ASSERT_TRUE(files.ok()) << files.error().message;
-  ASSERT_EQ(files->size(), 1u);
+  ASSERT_GE(files->size(), 1u);
   const auto first = files->front().path;
   const ReadBack rb = readBack(first);
   report("recording", "after kill -9: " + std::to_string(rb.stats.records) + " records, " +
@@ -91,11 +94,8 @@ TEST(HilRecording, KilledDaemonsRecordingReadsToItsLastRecordAndBothRunsReplayId
   EXPECT_GT(rb.kinds.at(v1::RECORD_KIND_CLOCK_PROBE), 10u);
   EXPECT_GT(rb.kinds.at(v1::RECORD_KIND_INPUT), 1000u);
   EXPECT_FALSE(rb.header.has_tracking()) << "the first run started without a t0";
-  expectIdenticalReplay(first, "run killed while tracking", true);
 
-  // Started again: it restores calibration, registration and t0 and tracks on.
-  ASSERT_TRUE(s.restartDaemon().ok());
-  s.sleepUntilScenario(s.phaseEndS("reorient-3"));
+  MonotonicClock::instance().sleepUntil(restarted + 5 * kNsPerSec);
   (void)s.daemon().stop();
   files = record::listRecordingFiles(dir);
   ASSERT_TRUE(files.ok());
@@ -106,6 +106,8 @@ TEST(HilRecording, KilledDaemonsRecordingReadsToItsLastRecordAndBothRunsReplayId
       << "the restarted daemon's header names the state it restored";
   EXPECT_EQ(rb2.stats.bytes, rb2.fileBytes) << "a clean stop leaves no torn tail";
   EXPECT_EQ(rb2.stats.badRecords, 0u);
+  // The replays after both runs: they take a while on a loaded machine.
+  expectIdenticalReplay(first, "run killed while tracking", true);
   expectIdenticalReplay(second, "restarted run, stopped cleanly", true);
 }
 

@@ -1,6 +1,7 @@
 #include "recording_set.h"
 
 #include <algorithm>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -8,8 +9,23 @@
 namespace paonav::record {
 namespace {
 
+// The header alone: the file magic and the first record, not the whole file.
 Result<RecordingFile> describe(const std::filesystem::path& p) {
-  PAONAV_ASSIGN_OR_RETURN(RecordingReader r, RecordingReader::fromFile(p.string()));
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return Error(ErrorCode::kNotFound, "cannot read " + p.string());
+  std::string head(kRecordingFileMagic.size() + kRecordOverhead, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  if (head.size() == kRecordingFileMagic.size() + kRecordOverhead) {
+    const size_t at = kRecordingFileMagic.size() + 4;
+    uint32_t length = 0;
+    for (int i = 0; i < 4; ++i) length |= static_cast<uint32_t>(static_cast<unsigned char>(head[at + i])) << (8 * i);
+    std::string body(std::min(length, kMaxRecordBytes), '\0');
+    in.read(body.data(), static_cast<std::streamsize>(body.size()));
+    body.resize(static_cast<size_t>(in.gcount()));
+    head += body;
+  }
+  PAONAV_ASSIGN_OR_RETURN(RecordingReader r, RecordingReader::fromBuffer(head));
   return RecordingFile{p, r.header(), r.stats().headerValid};
 }
 

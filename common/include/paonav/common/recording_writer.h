@@ -54,7 +54,8 @@ class RecordingWriter {
   RecordingWriter& operator=(const RecordingWriter&) = delete;
 
   // Sets the envelope's sequence and queues it. Cheap: a serialization and a
-  // queue push under a mutex the writer holds only to swap queues.
+  // queue push under a mutex the writer holds only to swap queues. One
+  // thread appends (paonavd's loop): the file's order is the sequence order.
   void append(v1::RecordEnvelope& envelope);
   // Empty while every record was written; else the last failure
   // ("writing /var/lib/paonav/recordings/...: No space left on device").
