@@ -1,6 +1,7 @@
 #include "export.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -21,6 +22,8 @@ class Table {
   static Result<std::unique_ptr<Table>> open(const std::string& path, const std::string& csvHeader) {
     auto t = std::unique_ptr<Table>(new Table);
     t->json_ = isJson(path);
+    std::error_code ec;
+    if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir, ec);
     t->out_.open(path, std::ios::binary | std::ios::trunc);
     if (!t->out_) return Error(ErrorCode::kIo, "cannot write " + path);
     t->out_ << (t->json_ ? "[\n" : csvHeader + "\n");

@@ -95,8 +95,16 @@ class Comparator {
     }
     const v1::NavState rep = std::move(replayed_.front());
     replayed_.pop_front();
-    if (google::protobuf::util::MessageDifferencer::Equals(comparable(rec), comparable(rep))) ++r_->identical;
-    else note("nav state " + std::to_string(r_->recordedNav) + ": recorded " + describeState(rec) + ", replayed " + describeState(rep));
+    std::string diff;
+    google::protobuf::util::MessageDifferencer d;
+    d.ReportDifferencesToString(&diff);
+    if (d.Compare(comparable(rec), comparable(rep))) {
+      ++r_->identical;
+    } else {
+      if (diff.size() > 400) diff = diff.substr(0, 400) + "...";
+      note("nav state " + std::to_string(r_->recordedNav) + " (recorded " + describeState(rec) + "; replayed " +
+           describeState(rep) + "):\n" + diff);
+    }
     if (rec.mode() != rep.mode() || rec.live() != rep.live()) ++r_->modeMismatches;
     r_->maxAngleDiffDeg = std::max(r_->maxAngleDiffDeg, maxAngleDiff(rec, rep));
     if (tracking(rec) && tracking(rep)) {
