@@ -151,6 +151,14 @@ Result<ReplayResult> runReplay(const ReplayOptions& options) {
   if (!parsed.ok()) return parsed.error().wrap("recorded configuration with --set");
   daemon::DaemonConfig cfg = *parsed;
   PAONAV_ASSIGN_OR_RETURN(std::filesystem::path work, scratchDir(options.workDir));
+  // A scratch directory of our own making goes when the replay ends; one the caller named stays.
+  struct Cleanup {
+    std::filesystem::path dir;
+    ~Cleanup() {
+      std::error_code ec;
+      if (!dir.empty()) std::filesystem::remove_all(dir, ec);
+    }
+  } cleanup{options.workDir.empty() ? work : std::filesystem::path()};
   cfg.stateDir = work / "state";
   cfg.auditFile = work / "audit.jsonl";
   cfg.intrinsicsFile = work / "camera.yaml";

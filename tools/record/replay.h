@@ -21,7 +21,7 @@ namespace paonav::record {
 
 struct ReplayOptions {
   std::string recording;                 // a file or a directory (RecordingSet::open)
-  std::string workDir;                   // scratch state directory; empty: a fresh one under /tmp
+  std::string workDir;                   // scratch state directory (kept); empty: a fresh one under /tmp, removed at the end
   // Changes to the recorded configuration: "fusion.filter=paper",
   // "input.stale_timeout_ms=200" (TOML values).
   std::vector<std::string> set;
