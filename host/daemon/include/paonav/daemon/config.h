@@ -38,9 +38,11 @@ struct IgtlConfig {
 struct RecordingConfig {
   bool enabled = true;
   std::filesystem::path directory;       // empty: <state dir>/recordings
-  int64_t maxBytes = 256ll << 20;        // a file is rotated before it grows past this
+  // ~1 MB/s with 960x540 JPEG frames at 30 fps (README): 1 GiB is ~17 min a
+  // file, and 24 files keep the last ~6 h, longer than an operation.
+  int64_t maxBytes = 1ll << 30;          // a file is rotated before it grows past this
   double fsyncIntervalMs = 1000.0;       // what a power cut can lose, at most
-  int keep = 20;                         // recording files kept in the directory (0: all)
+  int keep = 24;                         // recording files kept in the directory (0: all)
 };
 
 struct DaemonConfig {
