@@ -118,6 +118,32 @@ TEST(AllowList, EntriesRoundTripAndDuplicatesOrBadRolesAreRefused) {
   fs::remove_all(dir);
 }
 
+// Adversarial review (issue 11): the files that decide who may command and
+// which device is genuine are trusted whatever their mode. Anyone who can
+// write the allow-list adds a command key; anyone who can write a pinned
+// .pub file makes paonavd trust a rogue device.
+TEST(AdversaryKeyFiles, AnAllowListWritableByOthersIsRefused) {
+  const auto dir = freshDir("adv-allow");
+  auto a = writeKeyPair(dir, "surgeon");
+  ASSERT_TRUE(a.ok());
+  const fs::path list = dir / "clients.toml";
+  ASSERT_TRUE(appendAllowList(list, {"surgeon", KeyRole::kCommand, a->pair.keys.publicKey}).ok());
+  ASSERT_EQ(::chmod(list.c_str(), 0666), 0);
+  auto read = readAllowList(list);
+  EXPECT_FALSE(read.ok()) << "a world-writable allow-list (mode 0666) was accepted";
+  fs::remove_all(dir);
+}
+
+TEST(AdversaryKeyFiles, APinnedPublicKeyWritableByOthersIsRefused) {
+  const auto dir = freshDir("adv-pub");
+  auto a = writeKeyPair(dir, "marker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0666), 0);
+  auto pub = readPublicKeyFile(a->publicFile);
+  EXPECT_FALSE(pub.ok()) << "a world-writable pinned device key (mode 0666) was accepted";
+  fs::remove_all(dir);
+}
+
 TEST(LinkSecurity, CurveWithoutKeysRefusesToStartAndSaysHowToFixIt) {
   SecuritySettings s;  // CURVE is the default
   auto ls = LinkSecurity::load(s, true);

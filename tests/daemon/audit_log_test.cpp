@@ -120,5 +120,28 @@ TEST(AuditLog, AWriteFailureIsReportedNotThrown) {
   std::filesystem::remove_all(dir);
 }
 
+// Adversarial review (issue 11): security events are rate limited per kind
+// only, so whoever floods one kind decides which of its events are kept. A
+// decoy peer sending junk handshakes (a new key each time, so the ZAP
+// handler's per-key limit never holds them back) exhausts the refused_key
+// burst; the rogue device's own refusal that follows is only counted.
+TEST(AdversaryAuditLog, AFloodOfRefusalsFromOnePeerCannotHideAnotherPeersRefusal) {
+  const auto dir = freshAuditDir("adv-flood");
+  ManualClock clock(5 * kNsPerSec);
+  const auto file = dir / "audit" / "audit.jsonl";
+  {
+    AuditLog log({file}, clock);
+    for (int i = 0; i < 100; ++i) {
+      ASSERT_TRUE(log.write("refused_key", {{"peer", "10.0.0.9"}, {"key", "junk-" + std::to_string(i)}}, false).ok());
+      clock.advance(kNsPerMs);
+    }
+    ASSERT_TRUE(log.write("refused_key", {{"peer", "10.0.0.66"}, {"key", "rogue-tracker"}}, false).ok());
+  }
+  bool rogue = false;
+  for (const auto& j : lines(file)) rogue = rogue || (j.contains("peer") && j["peer"] == "10.0.0.66");
+  EXPECT_TRUE(rogue) << "the rogue peer's refusal is not in the audit log, only counted in a later suppressed_before";
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace paonav::daemon

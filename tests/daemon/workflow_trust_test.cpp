@@ -349,5 +349,24 @@ TEST_F(WorkflowStateTest, AuditStateShowsWhatChanged) {
   EXPECT_EQ(after["calibration"]["marker_id"], "7");
 }
 
+// Adversarial review (issue 11): the t0 age is measured on the wall clock
+// only. A host clock that was fast and is corrected back (an RTC set wrong, a
+// bad NTP answer, an operator) gives the running t0 that much more life:
+// here 13 h of tracking on the host's monotonic clock stay live.
+using AdversaryWorkflowState = WorkflowStateTest;
+
+TEST_F(AdversaryWorkflowState, AT0OutlivesItsAgeLimitWhenTheWallClockStepsBack) {
+  auto now = std::make_shared<int64_t>(unixSeconds());
+  stateOptions_.t0MaxAgeS = 12 * 3600;
+  stateOptions_.unixNow = [now] { return *now; };
+  make();
+  startTracking();
+  ASSERT_TRUE(wf_->navState(t_, {}).live());
+  *now -= 2 * 3600;   // the wall clock is corrected back by 2 h
+  *now += 13 * 3600;  // and 13 h pass
+  const auto nav = wf_->navState(t_ + secToNs(13.0 * 3600.0), {});
+  EXPECT_FALSE(nav.live()) << "a t0 taken 13 h ago (host monotonic time) is live: " << nav.reason();
+}
+
 }  // namespace
 }  // namespace paonav::daemon
