@@ -13,6 +13,7 @@
 #include <deque>
 #include <thread>
 
+#include "paonav/common/atomic_file.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/daemon/daemon.h"
 #include "paonav/daemon/state_store.h"
@@ -156,6 +157,7 @@ class TrackingDaemon : public ::testing::Test {
     c.intrinsicsFile = writeIntrinsics(dir_, kW, kH);
     c.maxFrameBytes = 200 * 1024;
     c.security.mode = LinkSecurityMode::kPlaintext;  // CURVE is tested in tests/common and tests/hil
+    configure(c);
     auto d = Daemon::create(c, [](const host::PipelineOptions& o) -> Result<std::unique_ptr<host::Pipeline>> {
       return std::unique_ptr<host::Pipeline>(std::make_unique<FollowingPipeline>(o));
     });
@@ -165,6 +167,8 @@ class TrackingDaemon : public ::testing::Test {
     nav_.emplace(Subscriber::connect({daemon_->navEndpoint()}, {"nav"}).value());
     req_.emplace(Requester::connect(daemon_->commandEndpoint()).value());
   }
+  // A derived fixture's changes to the daemon's configuration.
+  virtual void configure(DaemonConfig&) {}
   void TearDown() override {
     stop_ = true;
     if (thread_.joinable()) thread_.join();
@@ -371,6 +375,118 @@ TEST_F(TrackingDaemon, AFrozenImuQuaternionWhileTheGyroTurnsIsNotLive) {
   auto n = pumpUntil([](const v1::NavState& s) { return s.reason().find("frozen") != std::string::npos; }, 1.5);
   ASSERT_TRUE(n.has_value());
   EXPECT_FALSE(n->live());
+}
+
+// ---- Adversarial review of issue 11: probes that fail while the path is open.
+
+// Whether any line of the audit log and its rotated files contains `text`.
+bool auditMentions(const std::filesystem::path& stateDir, const std::string& text) {
+  for (const auto& e : std::filesystem::directory_iterator(stateDir / "audit")) {
+    auto content = readFile(e.path(), 64 << 20);
+    if (content.ok() && content->find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+using AdversaryTrackingDaemon = TrackingDaemon;
+
+// The frozen-fusion check compares quaternions bit for bit: a chip (or a
+// spoofer) that repeats one orientation with a change far below the BNO055's
+// resolution (2^-14) keeps the angles live and frozen while the gyro turns.
+TEST_F(AdversaryTrackingDaemon, AFrozenImuQuaternionWithSubResolutionJitterIsNotLive) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  const Quat stuck = orientationAt(MonotonicClock::instance().now());
+  auto odd = std::make_shared<bool>(false);
+  devices_->imuOrientation = [stuck, odd](TimeNs) {
+    *odd = !*odd;
+    Quat q = stuck;
+    if (*odd) q.x() += 1e-12;  // 1e-8 of the sensor's LSB: the same orientation
+    return q;
+  };
+  auto n = pumpUntil([](const v1::NavState& s) { return s.reason().find("frozen") != std::string::npos; }, 1.5);
+  EXPECT_TRUE(n.has_value()) << "a frozen quaternion alternating by 1e-12 is never flagged as frozen";
+}
+
+// A hung chip repeats its whole last sample (orientation and a still gyro):
+// the rate condition of the frozen check never holds, and while the marker
+// is hidden nothing else compares the IMU with the fragment's motion. The
+// fixture's fragment keeps turning (5 deg sine), so a live state must follow it.
+TEST_F(AdversaryTrackingDaemon, AWhollyRepeatedImuSampleWhileTheMarkerIsHiddenIsNeverLiveAndWrong) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  gMarkerVisible = false;
+  ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.live() && s.mode() == v1::NAV_MODE_TRACKING_IMU_ONLY; }));
+  const TimeNs hungAt = MonotonicClock::instance().now();
+  const Quat stuck = orientationAt(hungAt);
+  devices_->imuOrientation = [stuck](TimeNs) { return stuck; };
+  devices_->imuRate = [](TimeNs) { return Vec3::Zero(); };
+  int wrong = 0, live = 0;
+  pumpFor(3.0, [&](const v1::NavState& s) {
+    live += s.live() ? 1 : 0;
+    liveMeansRight(hungAt, 1.0, &wrong)(s);
+  });
+  EXPECT_EQ(wrong, 0) << live << " live states, " << wrong
+                      << " of them wrong by more than 1 deg: a bit-identical repeated IMU sample is shown live";
+}
+
+// The marker's button may only ask for a registration; a Command on the
+// marker's link that also carries force = true is honoured as a surgeon's
+// --force: the running t0 is discarded from the marker side, without the
+// command role (any holder of the marker's key, or anyone in plaintext mode).
+TEST_F(AdversaryTrackingDaemon, AMarkerButtonCommandCannotForceAwayTheRunningT0) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  // The fragment held still for the registration window (the button's case).
+  const Quat still = orientationAt(MonotonicClock::instance().now());
+  devices_->imuOrientation = [still](TimeNs) { return still; };
+  devices_->imuRate = [](TimeNs) { return Vec3::Zero(); };
+  pumpFor(2.5);
+  v1::Command c;
+  c.mutable_header()->set_device_id(devices_->markerDeviceId);
+  c.mutable_header()->set_session_id(devices_->session);
+  c.mutable_header()->set_sequence(1);
+  c.mutable_header()->set_capture_time_ns(MonotonicClock::instance().now());
+  c.mutable_header()->set_publish_time_ns(MonotonicClock::instance().now());
+  c.set_force(true);
+  c.mutable_register_app();
+  ASSERT_TRUE(devices_->marker().publish("command", c).ok());
+  auto n = pumpUntil([](const v1::NavState& s) {
+    return s.mode() != v1::NAV_MODE_TRACKING_OPTICAL && s.mode() != v1::NAV_MODE_TRACKING_IMU_ONLY;
+  }, 2.0);
+  EXPECT_FALSE(n.has_value()) << "a marker-side command with force=true ended tracking: mode "
+                              << v1::NavMode_Name(n->mode()) << " (" << n->reason() << ")";
+  const auto status = command([](v1::Command* x) { x->mutable_status(); });
+  EXPECT_TRUE(status.status().tracking()) << "the t0 was discarded by the marker's button";
+}
+
+// Refused commands are written durably and without a rate limit, and the
+// audit log rotates by size: any command-role client (paonav-web relays
+// every page) erases the record of an accepted change by sending refusals.
+// Scaled down (4 KiB, one rotated file); the defaults (8 MiB x 6 files) take
+// ~80,000 refused commands, a minute of REQ/REP on this machine.
+class AdversarySmallAuditDaemon : public TrackingDaemon {
+ protected:
+  void configure(DaemonConfig& c) override {
+    c.auditMaxBytes = 4096;
+    c.auditKeep = 1;
+  }
+};
+
+TEST_F(AdversarySmallAuditDaemon, RefusedCommandsCannotRotateAnAcceptedChangeOutOfTheAuditLog) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  auto r = command([](v1::Command* c) {
+    c->set_request_id(4242);
+    c->mutable_set_target()->set_inclination_deg(41.5);
+    c->mutable_set_target()->set_anteversion_deg(17.5);
+  });
+  ASSERT_EQ(r.code(), v1::REPLY_CODE_OK) << r.message();
+  ASSERT_TRUE(auditMentions(dir_ / "state", "\"set_target\""));
+  int refused = 0;
+  for (int i = 0; i < 40; ++i) {
+    auto x = command([](v1::Command* c) { c->mutable_reset()->set_scope(v1::RESET_SCOPE_TRACKING); });  // no --force
+    refused += x.code() != v1::REPLY_CODE_OK ? 1 : 0;
+  }
+  EXPECT_EQ(refused, 40);
+  EXPECT_TRUE(auditMentions(dir_ / "state", "\"set_target\"")) << "the accepted set_target left the audit trail after "
+                                                              << refused << " refused resets";
 }
 
 }  // namespace

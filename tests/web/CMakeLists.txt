@@ -1,6 +1,6 @@
 # paonav-web and the Python example client.
 if(TARGET paonav_web_lib)
-  paonav_add_test(NAME web_unit_tests LABEL unit SOURCES web_command_test.cpp web_options_test.cpp
+  paonav_add_test(NAME web_unit_tests LABEL unit SOURCES web_command_test.cpp web_options_test.cpp adversary_web_test.cpp
     LIBS paonav_web_lib paonav::proto)
 endif()
 
