@@ -8,6 +8,7 @@
 // a reason; never frozen and live.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <deque>
@@ -460,8 +461,8 @@ TEST_F(AdversaryTrackingDaemon, AMarkerButtonCommandCannotForceAwayTheRunningT0)
 // Refused commands are written durably and without a rate limit, and the
 // audit log rotates by size: any command-role client (paonav-web relays
 // every page) erases the record of an accepted change by sending refusals.
-// Scaled down (4 KiB, one rotated file); the defaults (8 MiB x 6 files) take
-// ~80,000 refused commands, a minute of REQ/REP on this machine.
+// Scaled down (4 KiB, one rotated file); with the defaults (8 MiB, 5 rotated
+// files) and ~520-byte lines (this test prints the size) it takes ~97,000.
 class AdversarySmallAuditDaemon : public TrackingDaemon {
  protected:
   void configure(DaemonConfig& c) override {
@@ -485,6 +486,15 @@ TEST_F(AdversarySmallAuditDaemon, RefusedCommandsCannotRotateAnAcceptedChangeOut
     refused += x.code() != v1::REPLY_CODE_OK ? 1 : 0;
   }
   EXPECT_EQ(refused, 40);
+  // What one refused command costs the audit log, to scale to the defaults.
+  uint64_t bytes = 0, lines = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir_ / "state" / "audit")) {
+    const std::string text = readFile(e.path(), 64 << 20).valueOr("");
+    bytes += text.size();
+    lines += static_cast<uint64_t>(std::count(text.begin(), text.end(), '\n'));
+  }
+  std::printf("audit: %llu lines, %llu bytes kept (%.0f bytes a line)\n", static_cast<unsigned long long>(lines),
+              static_cast<unsigned long long>(bytes), lines ? static_cast<double>(bytes) / lines : 0.0);
   EXPECT_TRUE(auditMentions(dir_ / "state", "\"set_target\"")) << "the accepted set_target left the audit trail after "
                                                               << refused << " refused resets";
 }
