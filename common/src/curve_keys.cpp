@@ -25,6 +25,61 @@ Status checkKey(ConfigReader& r, const std::string& key, const std::string& valu
   return okStatus();
 }
 
+// Reads a key file or allow-list that decides who is trusted, checking the
+// file that was opened (fstat on its descriptor), so that it cannot be
+// swapped between the check and the read. Refused: not a regular file; owned
+// by anyone but root or this process's user; writable by group or others
+// (anyone who can write it adds a command key or pins a rogue device); for a
+// secret key, readable by them too; in a directory that group or others can
+// write without the sticky bit (they could replace the file).
+Result<std::string> readGuardedFile(const std::filesystem::path& path, const char* what, bool secret) {
+  const std::string name = std::string(what) + " " + path.string();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
+  if (fd < 0) return errnoError(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, "cannot open " + name);
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return errnoError(ErrorCode::kIo, "cannot stat " + name);
+  if (!S_ISREG(st.st_mode)) return Error(ErrorCode::kInvalidArgument, name + " is not a regular file");
+  if (st.st_uid != 0 && st.st_uid != ::geteuid())
+    return Error(ErrorCode::kPrecondition, name + " is owned by uid " + std::to_string(st.st_uid) +
+                                               ", not root or this service's user (uid " + std::to_string(::geteuid()) +
+                                               "); run: chown root " + path.string());
+  const mode_t forbidden = secret ? 077 : 022;
+  if ((st.st_mode & forbidden) != 0)
+    return Error(ErrorCode::kPrecondition,
+                 name + " has mode " + octal(st.st_mode) +
+                     (secret ? ": group or others can read or change it; run: chmod 600 "
+                             : ": group or others can change it; run: chmod 644 ") +
+                     path.string());
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  struct stat ds {};
+  if (::stat(dir.c_str(), &ds) != 0) return errnoError(ErrorCode::kIo, "cannot stat the directory of " + name);
+  if ((ds.st_mode & 022) != 0 && (ds.st_mode & S_ISVTX) == 0)
+    return Error(ErrorCode::kPrecondition, name + " is in " + dir.string() + " (mode " + octal(ds.st_mode) +
+                                               "), where group or others can replace it; run: chmod go-w " + dir.string());
+  constexpr off_t kMaxBytes = 1 << 20;  // an allow-list of thousands of keys is still far below this
+  if (st.st_size > kMaxBytes) return Error(ErrorCode::kInvalidArgument, name + " is larger than 1 MiB");
+  std::string text(static_cast<size_t>(st.st_size), '\0');
+  size_t got = 0;
+  while (got < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + got, text.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return errnoError(ErrorCode::kIo, "cannot read " + name);
+    if (n == 0) break;
+    got += static_cast<size_t>(n);
+  }
+  text.resize(got);
+  return text;
+}
+
+Result<TomlDocument> loadGuardedToml(const std::filesystem::path& path, const char* what, bool secret) {
+  PAONAV_ASSIGN_OR_RETURN(std::string text, readGuardedFile(path, what, secret));
+  return parseToml(text, path.string());
+}
+
 bool validId(const std::string& id) {
   static const std::regex re("[A-Za-z0-9][A-Za-z0-9._-]{0,63}");
   return std::regex_match(id, re);
@@ -83,13 +138,7 @@ bool isZ85Key(const std::string& text) {
 }
 
 Result<KeyPairFile> readSecretKeyFile(const std::filesystem::path& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return errnoError(ErrorCode::kNotFound, "secret key file " + path.string());
-  if (!S_ISREG(st.st_mode)) return Error(ErrorCode::kInvalidArgument, "secret key file " + path.string() + " is not a regular file");
-  if ((st.st_mode & 077) != 0)
-    return Error(ErrorCode::kPrecondition, "secret key file " + path.string() + " has mode " + octal(st.st_mode) +
-                                               ": group or others can read or change it; run: chmod 600 " + path.string());
-  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadToml(path));
+  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadGuardedToml(path, "secret key file", true));
   ConfigReader r(doc);
   KeyPairFile k;
   k.id = r.string("id", "");
@@ -107,7 +156,9 @@ Result<KeyPairFile> readSecretKeyFile(const std::filesystem::path& path) {
 }
 
 Result<AllowedKey> readPublicKeyFile(const std::filesystem::path& path) {
-  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadToml(path));
+  // A .key file names its public half too, and it must stay secret.
+  const bool secret = path.extension() == ".key";
+  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadGuardedToml(path, secret ? "key file" : "public key file", secret));
   ConfigReader r(doc);
   AllowedKey k;
   k.id = r.string("id", "");
@@ -125,7 +176,7 @@ Result<AllowedKey> readPublicKeyFile(const std::filesystem::path& path) {
 }
 
 Result<std::vector<AllowedKey>> readAllowList(const std::filesystem::path& path) {
-  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadToml(path));
+  PAONAV_ASSIGN_OR_RETURN(TomlDocument doc, loadGuardedToml(path, "allow-list", false));
   ConfigReader r(doc);
   std::vector<AllowedKey> out;
   for (ConfigReader& c : r.tables("client")) {

@@ -144,6 +144,36 @@ TEST(AdversaryKeyFiles, APinnedPublicKeyWritableByOthersIsRefused) {
   fs::remove_all(dir);
 }
 
+TEST(CurveKeyFiles, AKeyFileInADirectoryOthersCanWriteIsRefused) {
+  const auto dir = freshDir("open-dir");
+  auto a = writeKeyPair(dir, "tracker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(dir.c_str(), 0777), 0);  // anyone could replace tracker.pub
+  auto pub = readPublicKeyFile(a->publicFile);
+  ASSERT_FALSE(pub.ok());
+  EXPECT_NE(pub.error().message.find("chmod go-w " + dir.string()), std::string::npos) << pub.error().message;
+  ASSERT_EQ(::chmod(dir.c_str(), 01777), 0);  // sticky, as /tmp: others cannot replace our file
+  EXPECT_TRUE(readPublicKeyFile(a->publicFile).ok());
+  ASSERT_EQ(::chmod(dir.c_str(), 0755), 0);
+  EXPECT_TRUE(readPublicKeyFile(a->publicFile).ok());
+  fs::remove_all(dir);
+}
+
+TEST(CurveKeyFiles, ALinkIsJudgedByTheFileItOpens) {
+  const auto dir = freshDir("link");
+  auto a = writeKeyPair(dir, "marker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0666), 0);
+  const fs::path link = dir / "pinned.pub";
+  fs::create_symlink(a->publicFile, link);  // a symlink's own mode says nothing
+  auto pub = readPublicKeyFile(link);
+  ASSERT_FALSE(pub.ok());
+  EXPECT_NE(pub.error().message.find("chmod 644"), std::string::npos) << pub.error().message;
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0644), 0);
+  EXPECT_TRUE(readPublicKeyFile(link).ok());
+  fs::remove_all(dir);
+}
+
 TEST(LinkSecurity, CurveWithoutKeysRefusesToStartAndSaysHowToFixIt) {
   SecuritySettings s;  // CURVE is the default
   auto ls = LinkSecurity::load(s, true);
