@@ -1,6 +1,6 @@
 # paonav: the command-line client of paonavd (status, watch, calibrate,
 # register, track, reset, target). Needs only the wire contract and common.
-add_library(paonav_cli_lib STATIC client.cpp render.cpp truth_compare.cpp keygen.cpp)
+add_library(paonav_cli_lib STATIC client.cpp render.cpp truth_compare.cpp keygen.cpp watch_silence.cpp)
 target_include_directories(paonav_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(paonav_cli_lib PUBLIC paonav::common PRIVATE paonav_build_flags)
 

@@ -20,6 +20,7 @@
 #include "paonav/v1/nav.pb.h"
 #include "keygen.h"
 #include "render.h"
+#include "watch_silence.h"
 #include "truth_compare.h"
 
 #ifndef PAONAV_VERSION
@@ -129,6 +130,7 @@ struct WatchOptions {
   int64_t simEpoch = 0;
   bool untilScenarioEnd = false;
   bool summaryOnly = false;
+  double silentMs = kDefaultSilentMs;
 };
 
 int runWatch(const Target& target, const WatchOptions& w, bool json) {
@@ -161,6 +163,8 @@ int runWatch(const Target& target, const WatchOptions& w, bool json) {
   const bool inPlace = tty() && !json;
   int received = 0;
   int rc = 0;
+  WatchSilence silence(msToNs(w.silentMs));
+  const bool drawing = !json && !w.summaryOnly;
   while (!stopRequested()) {
     auto m = sub->receive(100);
     const TimeNs now = clock.now();
@@ -168,6 +172,11 @@ int runWatch(const Target& target, const WatchOptions& w, bool json) {
     if (truth && w.untilScenarioEnd && truth->scenarioTimeS(now) >= truth->scenarioDurationS()) break;
     if (!m.ok()) continue;
     if (!*m) {
+      if (drawing && inPlace) {
+        if (const std::string stale = silence.line(now); !stale.empty()) std::cout << "\r\033[K" << stale << std::flush;
+      } else if (drawing && silence.firstTimePast(now)) {
+        std::cout << silence.line(now) << "\n" << std::flush;
+      }
       if (now - lastMessage > msToNs(target.timeoutMs)) {
         if (inPlace) std::cout << "\n";
         std::cerr << "paonav: no nav state from " << target.navEndpoint() << " for " << target.timeoutMs
@@ -178,6 +187,7 @@ int runWatch(const Target& target, const WatchOptions& w, bool json) {
       continue;
     }
     lastMessage = now;
+    silence.heard(now);
     v1::NavState nav;
     if (!parseMessage((*m)->payload, &nav, 1 << 20).ok()) continue;
     ++received;
@@ -382,6 +392,10 @@ int main(int argc, char** argv) {
   watch->add_option("--sim-epoch", w.simEpoch, "the devices' --sim-epoch (CLOCK_MONOTONIC ns)");
   watch->add_flag("--until-scenario-end", w.untilScenarioEnd, "stop when the scenario ends (needs --truth)");
   watch->add_flag("--summary-only", w.summaryOnly, "print only the summary at the end");
+  watch->add_option("--silent-ms", w.silentMs,
+                    "no nav state for this long: the line says NOT LIVE instead of the last angles")
+      ->capture_default_str()
+      ->check(CLI::Range(50.0, 60000.0));
 
   // Commands that would discard a running t0 are refused without it (DESIGN §7).
   bool force = false;
