@@ -97,6 +97,11 @@ void ZapHandler::setDomain(const std::string& domain, const std::vector<AllowedK
   domains_[domain] = std::move(d);
 }
 
+size_t ZapHandler::trackedRefusers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return lastLogged_.size();
+}
+
 std::vector<ZapEvent> ZapHandler::takeEvents() {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<ZapEvent> out(events_.begin(), events_.end());
@@ -135,8 +140,9 @@ void ZapHandler::record(ZapEvent e) {
   ++refused_;
   const int64_t now = steadyMs();
   std::unique_lock<std::mutex> lock(mutex_);
-  auto& [lastMs, suppressed] = lastLogged_[e.domain + "|" + e.publicKey + "|" + e.address];
-  if (lastMs != 0 && now - lastMs < kLogEveryMs) {
+  bool fresh = false;
+  auto& [lastMs, suppressed] = lastLogged_.touch(e.domain + "|" + e.publicKey + "|" + e.address, &fresh);
+  if (!fresh && now - lastMs < kLogEveryMs) {
     ++suppressed;
     return;
   }

@@ -1,6 +1,6 @@
 paonav_add_test(NAME common_unit_tests LABEL unit
   SOURCES rotation_test.cpp acetabular_test.cpp config_test.cpp scenario_test.cpp
-          atomic_file_test.cpp proto_util_test.cpp
+          atomic_file_test.cpp proto_util_test.cpp bounded_table_test.cpp
   LIBS paonav::common)
 paonav_add_test(NAME common_transport_tests LABEL integration
   SOURCES transport_test.cpp

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
 #include "paonav/common/atomic_file.h"
 #include "paonav/common/curve_keys.h"
@@ -172,6 +173,39 @@ TEST(CurveKeyFiles, ALinkIsJudgedByTheFileItOpens) {
   ASSERT_EQ(::chmod(a->publicFile.c_str(), 0644), 0);
   EXPECT_TRUE(readPublicKeyFile(link).ok());
   fs::remove_all(dir);
+}
+
+// Anyone who reaches a CURVE port can offer a new key per handshake; the
+// handler's per-key repeat counts must not grow with them. ZAP requests go
+// straight to the handler's socket here (what libzmq sends for each
+// handshake), so the flood is fast.
+TEST(ZapHandler, ANewKeyPerRefusedHandshakeKeepsItsTableBounded) {
+  auto zap = ZapHandler::instance();
+  ASSERT_TRUE(zap.ok()) << zap.error().describe();
+  (*zap)->setDomain("flood-test", {}, {KeyRole::kCommand});
+  (*zap)->setLogRefusals(false);
+  zmq::socket_t req(sharedContext(), zmq::socket_type::req);
+  req.set(zmq::sockopt::rcvtimeo, 3000);
+  req.connect("inproc://zeromq.zap.01");
+  const size_t n = ZapHandler::kMaxTrackedRefusers + 300;
+  for (size_t i = 0; i < n; ++i) {
+    std::string key(32, '\0');
+    for (size_t b = 0; b < sizeof i; ++b) key[b] = static_cast<char>((i >> (8 * b)) & 0xff);
+    const std::vector<std::string> parts{"1.0", std::to_string(i), "flood-test", "10.0.0.9", "", "CURVE", key};
+    for (size_t p = 0; p < parts.size(); ++p)
+      req.send(zmq::buffer(parts[p]), p + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    std::vector<std::string> reply;
+    zmq::message_t m;
+    do {
+      ASSERT_TRUE(req.recv(m)) << "the ZAP handler did not answer request " << i;
+      reply.push_back(m.to_string());
+    } while (m.more());
+    ASSERT_GE(reply.size(), 3u);
+    ASSERT_EQ(reply[2], "400") << "an unknown key was not refused";
+  }
+  EXPECT_LE((*zap)->trackedRefusers(), ZapHandler::kMaxTrackedRefusers);
+  (void)(*zap)->takeEvents();
+  (*zap)->setLogRefusals(true);
 }
 
 TEST(LinkSecurity, CurveWithoutKeysRefusesToStartAndSaysHowToFixIt) {

@@ -9,9 +9,12 @@
 // Admitted clients get their allow-list id as ZAP User-Id, which REP sockets
 // report as the "User-Id" property of each request (Replier::lastPeer()).
 //
-// Refusals are logged (at most once per domain and key every 10 s, with a
-// repeat count) and queued for takeEvents(), so paonavd can route them into
-// its audit log from its own thread.
+// Refusals are logged (at most once per domain, key and address every 10 s,
+// with a repeat count) and queued for takeEvents(), so paonavd can route
+// them into its audit log from its own thread. The repeat counts live in a
+// table of at most kMaxTrackedRefusers entries: anyone can offer a new key
+// per handshake, and the least recently refused entry is forgotten first
+// (its next refusal is then reported at once, never hidden).
 
 #include <atomic>
 #include <cstdint>
@@ -22,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "paonav/common/bounded_table.h"
 #include "paonav/common/curve_keys.h"
 #include "paonav/common/result.h"
 
@@ -52,6 +56,8 @@ class ZapHandler {
   std::vector<ZapEvent> takeEvents();
   uint64_t refused() const { return refused_.load(); }
   uint64_t admitted() const { return admitted_.load(); }
+  static constexpr size_t kMaxTrackedRefusers = 1024;
+  size_t trackedRefusers() const;
   // false: refusals are only queued, the caller logs them (paonavd).
   void setLogRefusals(bool log) { log_ = log; }
 
@@ -71,7 +77,11 @@ class ZapHandler {
   mutable std::mutex mutex_;
   std::map<std::string, Domain> domains_;
   std::deque<ZapEvent> events_;
-  std::map<std::string, std::pair<int64_t, uint64_t>> lastLogged_;  // domain|key -> (ms, suppressed)
+  struct LastLogged {
+    int64_t ms = 0;
+    uint64_t suppressed = 0;
+  };
+  BoundedTable<LastLogged> lastLogged_{kMaxTrackedRefusers};  // domain|key|address
   std::atomic<uint64_t> refused_{0}, admitted_{0};
   std::atomic<bool> log_{true};
   std::atomic<bool> stop_{false};
