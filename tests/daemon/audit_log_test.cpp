@@ -120,6 +120,65 @@ TEST(AuditLog, AWriteFailureIsReportedNotThrown) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(AuditLog, AcceptedChangesStayInTheChangesFileWhateverIsRefused) {
+  const auto dir = freshAuditDir("changes");
+  ManualClock clock(kNsPerSec);
+  AuditOptions o;
+  o.file = dir / "audit.jsonl";
+  o.maxBytes = 4096;
+  o.keep = 1;
+  AuditLog log(o, clock);
+  EXPECT_EQ(log.changesFile(), dir / "audit.changes.jsonl");
+  ASSERT_TRUE(log.writeChange("command", {{"command", "set_target"}, {"request_id", 1}, {"reply", "REPLY_CODE_OK"}}).ok());
+  // Refusals from many sources (each one's first entry is written) rotate the log...
+  for (int i = 0; i < 500; ++i)
+    ASSERT_TRUE(log.write("command", {{"command", "reset"}, {"key_id", "k" + std::to_string(i)}, {"peer", "10.0.0.1"},
+                                      {"reply", "REPLY_CODE_PRECONDITION_FAILED"}, {"pad", std::string(60, 'p')}},
+                          false)
+                    .ok());
+  bool inLog = false;
+  for (const char* f : {"audit.jsonl", "audit.jsonl.1"})
+    for (const auto& j : lines(dir / f)) inLog = inLog || j.value("request_id", 0) == 1;
+  EXPECT_FALSE(inLog) << "the refusals were meant to rotate the accepted entry out of the main log";
+  // ...but not the changes file, which holds the accepted command, and only it.
+  const auto changes = lines(dir / "audit.changes.jsonl");
+  ASSERT_EQ(changes.size(), 1u);
+  EXPECT_EQ(changes[0]["command"], "set_target");
+  EXPECT_FALSE(std::filesystem::exists(dir / "audit.changes.jsonl.1"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(AuditLog, RefusalsAreCountedPerKeyAndPeerAndTheCountIsWritten) {
+  const auto dir = freshAuditDir("per-key");
+  ManualClock clock(kNsPerSec);
+  AuditOptions o;
+  o.file = dir / "audit.jsonl";
+  o.burstPerKind = 5;
+  o.maxSources = 2;
+  {
+    AuditLog log(o, clock);
+    for (int i = 0; i < 30; ++i) ASSERT_TRUE(log.write("command", {{"key_id", "web"}, {"peer", "127.0.0.1"}}, false).ok());
+    // Same key from another address, and another key: their own budgets.
+    ASSERT_TRUE(log.write("command", {{"key_id", "web"}, {"peer", "10.0.0.7"}}, false).ok());
+    ASSERT_TRUE(log.write("command", {{"key_id", "or-console"}, {"peer", "127.0.0.1"}}, false).ok());
+    EXPECT_EQ(log.suppressed(), 25u);
+    // Three sources in a table of two: "web@127.0.0.1" (25 pending) was forgotten, with an entry saying so.
+    for (int i = 0; i < 10; ++i) ASSERT_TRUE(log.write("command", {{"key_id", "or-console"}, {"peer", "127.0.0.1"}}, false).ok());
+    // Destroyed with 6 suppressed from "or-console@127.0.0.1" pending: written at shutdown.
+  }
+  const auto l = lines(o.file);
+  int web = 0, forgotten = 0, atExit = 0;
+  for (const auto& j : l) {
+    if (j["kind"] == "command" && j.value("key_id", "") == "web" && j.value("peer", "") == "127.0.0.1") ++web;
+    if (j["kind"] == "audit_suppressed" && j["source"] == "command|web@127.0.0.1" && j["count"] == 25) ++forgotten;
+    if (j["kind"] == "audit_suppressed" && j["source"] == "command|or-console@127.0.0.1" && j["count"] == 6) ++atExit;
+  }
+  EXPECT_EQ(web, 5);
+  EXPECT_EQ(forgotten, 1);
+  EXPECT_EQ(atExit, 1);
+  std::filesystem::remove_all(dir);
+}
+
 // Adversarial review (issue 11): security events are rate limited per kind
 // only, so whoever floods one kind decides which of its events are kept. A
 // decoy peer sending junk handshakes (a new key each time, so the ZAP

@@ -1,66 +1,68 @@
 #include "paonav/daemon/audit_log.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <chrono>
-#include <system_error>
+#include <utility>
+#include <vector>
+
+#include "audit_file.h"
 
 namespace paonav::daemon {
 
-AuditLog::AuditLog(AuditOptions options, const Clock& clock) : options_(std::move(options)), clock_(clock) {
-  options_.keep = std::max(0, options_.keep);
-  if (auto st = openFile(); !st.ok()) lastError_ = st.error().message;  // retried at the next write
+namespace {
+
+// Who an entry is from, for its budget: the authenticated key id (empty on a
+// plaintext link or for a refused key) and the peer address. A refused
+// handshake's offered key is not part of it: anyone can offer a new key per
+// attempt, not a new address.
+std::string sourceOf(const nlohmann::json& fields) {
+  auto text = [&](const char* k) {
+    if (!fields.is_object()) return std::string();
+    const auto it = fields.find(k);
+    return it != fields.end() && it->is_string() ? it->get<std::string>() : std::string();
+  };
+  return text("key_id") + "@" + text("peer");
+}
+
+}  // namespace
+
+std::filesystem::path auditChangesFile(const std::filesystem::path& file) {
+  std::filesystem::path out = file;
+  out.replace_filename(file.stem().string() + ".changes" + file.extension().string());
+  return out;
+}
+
+AuditLog::AuditLog(AuditOptions options, const Clock& clock)
+    : options_(std::move(options)), clock_(clock), buckets_(options_.maxSources) {
+  log_ = std::make_unique<AuditFile>(options_.file, options_.maxBytes, options_.keep);
+  changes_ = std::make_unique<AuditFile>(auditChangesFile(options_.file), options_.maxBytes, options_.keep);
+  if (auto st = log_->open(); !st.ok()) lastError_ = st.error().message;  // retried at the next write
 }
 
 AuditLog::~AuditLog() {
-  if (fd_ >= 0) ::close(fd_);
+  // Counts still pending would otherwise be lost with the process.
+  const TimeNs mono = clock_.now();
+  buckets_.forEach([&](const std::string& source, const Bucket& b) {
+    if (b.suppressed > 0)
+      (void)append(*log_, line("audit_suppressed", {{"source", source}, {"count", b.suppressed}}, mono, 0),
+                   false);
+  });
 }
 
-Status AuditLog::openFile() {
-  if (fd_ >= 0) return okStatus();
-  std::error_code ec;
-  if (options_.file.has_parent_path()) std::filesystem::create_directories(options_.file.parent_path(), ec);
-  // 0640: the audit trail names key ids and peers; the service group may read it.
-  fd_ = ::open(options_.file.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
-  if (fd_ < 0) return errnoError(ErrorCode::kIo, "cannot open audit log " + options_.file.string());
-  struct stat st {};
-  size_ = ::fstat(fd_, &st) == 0 ? static_cast<uint64_t>(st.st_size) : 0;
-  return okStatus();
-}
-
-Status AuditLog::rotate() {
-  if (fd_ >= 0) {
-    ::close(fd_);
-    fd_ = -1;
-  }
-  const std::string base = options_.file.string();
-  std::error_code ec;
-  if (options_.keep == 0) {
-    std::filesystem::remove(options_.file, ec);
-  } else {
-    std::filesystem::remove(base + "." + std::to_string(options_.keep), ec);
-    for (int i = options_.keep - 1; i >= 1; --i) {
-      const std::string from = base + "." + std::to_string(i);
-      if (std::filesystem::exists(from, ec)) std::filesystem::rename(from, base + "." + std::to_string(i + 1), ec);
-    }
-    std::filesystem::rename(options_.file, base + ".1", ec);
-    if (ec) return Error(ErrorCode::kIo, "cannot rotate audit log " + base + ": " + ec.message(), ec.value());
-  }
-  return openFile();
-}
-
-bool AuditLog::admit(const std::string& kind, TimeNs now, uint64_t* suppressed) {
-  auto [it, fresh] = buckets_.try_emplace(kind);
-  Bucket& b = it->second;
+bool AuditLog::admit(const std::string& source, TimeNs now, uint64_t* suppressed) {
+  bool fresh = false;
+  std::vector<std::pair<std::string, uint64_t>> forgotten;
+  Bucket& b = buckets_.touch(source, &fresh, [&](const std::string& key, const Bucket& old) {
+    if (old.suppressed > 0) forgotten.emplace_back(key, old.suppressed);
+  });
+  for (const auto& [key, count] : forgotten)
+    (void)append(*log_, line("audit_suppressed", {{"source", key}, {"count", count}}, now, 0), false);
   if (fresh) {
     b.tokens = options_.burstPerKind;
     b.last = now;
   }
-  b.tokens = std::min<double>(options_.burstPerKind, b.tokens + nsToSec(now - b.last) * options_.ratePerKindHz);
+  b.tokens =
+      std::min<double>(options_.burstPerKind, b.tokens + nsToSec(now - b.last) * options_.ratePerKindHz);
   b.last = now;
   if (b.tokens < 1.0) {
     ++b.suppressed;
@@ -73,13 +75,12 @@ bool AuditLog::admit(const std::string& kind, TimeNs now, uint64_t* suppressed) 
   return true;
 }
 
-Status AuditLog::write(std::string_view kind, const nlohmann::json& fields, bool durable) {
-  const TimeNs mono = clock_.now();
-  uint64_t suppressed = 0;
-  if (!durable && !admit(std::string(kind), mono, &suppressed)) return okStatus();
+std::string AuditLog::line(std::string_view kind, const nlohmann::json& fields, TimeNs mono,
+                           uint64_t suppressed) const {
   nlohmann::json entry = nlohmann::json::object();
-  entry["t_unix_ns"] =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  entry["t_unix_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::system_clock::now().time_since_epoch())
+                           .count();
   entry["t_mono_ns"] = mono;
   entry["kind"] = kind;
   if (fields.is_object()) {
@@ -89,32 +90,37 @@ Status AuditLog::write(std::string_view kind, const nlohmann::json& fields, bool
     entry["fields"] = fields;
   }
   if (suppressed > 0) entry["suppressed_before"] = suppressed;
-  const std::string line = entry.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+  return entry.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
 
-  auto fail = [&](Error e) -> Status {
+Status AuditLog::append(AuditFile& file, const std::string& text, bool durable) {
+  if (auto st = file.append(text, durable); !st.ok()) {
     ++failures_;
-    lastError_ = e.message;
-    return e;
-  };
-  if (fd_ < 0) {
-    if (auto st = openFile(); !st.ok()) return fail(st.error());
+    lastError_ = st.error().message;
+    return st;
   }
-  if (options_.maxBytes > 0 && size_ > 0 && size_ + line.size() > options_.maxBytes) {
-    if (auto st = rotate(); !st.ok()) return fail(st.error());
-  }
-  // One write(2) of the whole line (O_APPEND): never a partial entry interleaved.
-  const ssize_t n = ::write(fd_, line.data(), line.size());
-  if (n != static_cast<ssize_t>(line.size())) {
-    Error e = n < 0 ? errnoError(ErrorCode::kIo, "cannot write audit log " + options_.file.string())
-                    : Error(ErrorCode::kIo, "short write to audit log " + options_.file.string());
-    ::close(fd_);  // reopened at the next entry (e.g. after the disk was freed)
-    fd_ = -1;
-    return fail(e);
-  }
-  size_ += line.size();
-  if (durable && ::fdatasync(fd_) != 0) return fail(errnoError(ErrorCode::kIo, "cannot sync audit log " + options_.file.string()));
   ++written_;
   lastError_.clear();
+  return okStatus();
+}
+
+Status AuditLog::write(std::string_view kind, const nlohmann::json& fields, bool durable) {
+  const TimeNs mono = clock_.now();
+  uint64_t suppressed = 0;
+  if (!durable && !admit(std::string(kind) + "|" + sourceOf(fields), mono, &suppressed)) return okStatus();
+  return append(*log_, line(kind, fields, mono, suppressed), durable);
+}
+
+Status AuditLog::writeChange(std::string_view kind, const nlohmann::json& fields) {
+  const std::string text = line(kind, fields, clock_.now(), 0);
+  // Both, even when the first fails: the changes file is the one that must hold it.
+  const Status inLog = append(*log_, text, true);
+  const Status inChanges = append(*changes_, text, true);
+  if (!inChanges.ok()) return inChanges;
+  if (!inLog.ok()) {
+    lastError_ = inLog.error().message;
+    return inLog;
+  }
   return okStatus();
 }
 

@@ -54,7 +54,11 @@ void Daemon::auditCommand(const v1::Command& c, const CommandOrigin& origin, std
   }
   j["old"] = oldValues;
   j["new"] = newValues;
-  if (auto st = audit_->write("command", j, true); !st.ok()) {
+  // Accepted: synced, and kept where no refusal can rotate it away. Refused:
+  // limited per key and peer like a security event (counted, not synced), so
+  // a client sending refusals cannot flood the disk or the log.
+  const bool accepted = reply.code() == v1::REPLY_CODE_OK;
+  if (auto st = accepted ? audit_->writeChange("command", j) : audit_->write("command", j, false); !st.ok()) {
     if (auditProblem_.empty()) {
       PAONAV_LOG(kWarn, "audit") << st.error().message << " (navigation goes on)";
     }
