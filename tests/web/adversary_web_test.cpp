@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "web_server.h"
 
@@ -49,6 +51,13 @@ class RawClient {
     while (head.find("\r\n\r\n") == std::string::npos && ::recv(fd_, &c, 1, 0) == 1) head.push_back(c);
     return head;
   }
+  // What follows until the server closes the connection or the timeout.
+  std::string readRest() {
+    std::string rest;
+    char buf[512];
+    for (ssize_t n; (n = ::recv(fd_, buf, sizeof buf, 0)) > 0;) rest.append(buf, static_cast<size_t>(n));
+    return rest;
+  }
 
  private:
   int fd_ = -1;
@@ -81,6 +90,7 @@ class AdversaryWebSocket : public ::testing::Test {
     o.listen = "127.0.0.1:0";
     o.wwwDir = www_.string();
     o.threads = 4;
+    o.allowedHosts = {"display.example"};  // a name the theatre display may use
     auto s = WebServer::start(o, [this](const std::string& text) {
       last_ = text;
       ++requests_;
@@ -95,10 +105,11 @@ class AdversaryWebSocket : public ::testing::Test {
   }
   // Opens /ws with the given Host and Origin headers and, when upgraded,
   // sends one command; returns the response's status line.
-  std::string attempt(const std::string& host, const std::string& origin, const std::string& command) {
+  std::string attempt(const std::string& host, const std::string& origin, const std::string& command,
+                      const std::string& path = "/ws") {
     RawClient c(server_->port());
     EXPECT_TRUE(c.connected());
-    std::string req = "GET /ws HTTP/1.1\r\nHost: " + host +
+    std::string req = "GET " + path + " HTTP/1.1\r\nHost: " + host +
                       "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                       "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n";
     if (!origin.empty()) req += "Origin: " + origin + "\r\n";
@@ -135,6 +146,71 @@ TEST_F(AdversaryWebSocket, ARequestForAnotherHostNameCannotSendCommands) {
                                      "http://evil.example:" + std::to_string(server_->port()), kSetTarget);
   EXPECT_EQ(requests_.load(), 0) << "a WebSocket for Host evil.example was upgraded (" << status
                                  << ") and its command reached paonavd's relay: " << last_;
+}
+
+// The page's own way in, which the checks above must leave open: GET
+// /session under the page's Host, then /ws with the page's Origin and the
+// token. Without the token (or with another) the same upgrade is refused.
+class PageSession : public AdversaryWebSocket {
+ protected:
+  std::string host() const { return "127.0.0.1:" + std::to_string(server_->port()); }
+  // GET path with the given Host (and Origin when not empty): status line and body.
+  std::pair<std::string, std::string> get(const std::string& path, const std::string& hostHeader,
+                                          const std::string& origin = "") {
+    RawClient c(server_->port());
+    std::string req = "GET " + path + " HTTP/1.1\r\nHost: " + hostHeader + "\r\nConnection: close\r\n";
+    if (!origin.empty()) req += "Origin: " + origin + "\r\n";
+    EXPECT_TRUE(c.send(req + "\r\n"));
+    const std::string head = c.readHead();
+    return {head.substr(0, head.find("\r\n")), c.readRest()};
+  }
+  std::string token() {
+    auto [status, body] = get("/session", host());
+    EXPECT_NE(status.find(" 200 "), std::string::npos) << status;
+    const auto at = body.find("\"token\":\"");
+    if (at == std::string::npos) return "";
+    const auto start = at + 9;
+    return body.substr(start, body.find('"', start) - start);
+  }
+};
+
+TEST_F(PageSession, ThePageWithItsSessionTokenCanSendCommands) {
+  const std::string t = token();
+  ASSERT_EQ(t.size(), 32u) << "GET /session gave no 128-bit token";
+  const std::string status = attempt(host(), "http://" + host(), kSetTarget, "/ws?token=" + t);
+  EXPECT_NE(status.find(" 101 "), std::string::npos) << status;
+  EXPECT_EQ(requests_.load(), 1) << "the page's own command did not reach the relay";
+  EXPECT_EQ(last_, kSetTarget);
+}
+
+TEST_F(PageSession, WithoutTheTokenOrWithAnotherTheUpgradeIsRefused) {
+  const std::string t = token();
+  std::string other = t;
+  other[0] = other[0] == 'a' ? 'b' : 'a';
+  for (const std::string& path : std::vector<std::string>{"/ws", "/ws?token=", "/ws?token=" + other, "/ws?x=" + t}) {
+    const std::string status = attempt(host(), "http://" + host(), kSetTarget, path);
+    EXPECT_EQ(status.find(" 101 "), std::string::npos) << path << ": " << status;
+  }
+  // A client that sends no Origin is not the page either.
+  EXPECT_EQ(attempt(host(), "", kSetTarget, "/ws?token=" + t).find(" 101 "), std::string::npos);
+  EXPECT_EQ(requests_.load(), 0);
+}
+
+TEST_F(PageSession, TheTokenIsNotServedToAnotherHostOrOrigin) {
+  auto [rebound, body1] = get("/session", "evil.example:" + std::to_string(server_->port()));
+  EXPECT_NE(rebound.find(" 421 "), std::string::npos) << rebound;
+  EXPECT_EQ(body1.find(token()), std::string::npos);
+  auto [crossOrigin, body2] = get("/session", host(), "http://evil.example");
+  EXPECT_NE(crossOrigin.find(" 403 "), std::string::npos) << crossOrigin;
+  EXPECT_EQ(body2.find(token()), std::string::npos);
+  // The same Host check guards the page's files.
+  auto [page, body3] = get("/index.html", "evil.example");
+  EXPECT_NE(page.find(" 421 "), std::string::npos) << page;
+  // Names in allowed_hosts, localhost and IP literals are the page's own.
+  for (const char* ok : {"localhost", "[::1]:8080", "10.1.2.3:8080", "Display.Example:8080"}) {
+    auto [s, b] = get("/session", ok);
+    EXPECT_NE(s.find(" 200 "), std::string::npos) << ok << ": " << s;
+  }
 }
 
 }  // namespace

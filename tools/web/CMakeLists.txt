@@ -13,7 +13,7 @@ target_include_directories(paonav_civetweb SYSTEM INTERFACE ${CIVETWEB_INCLUDE_D
 find_package(nlohmann_json REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
-add_library(paonav_web_lib STATIC web_options.cpp web_command.cpp web_server.cpp gateway.cpp gray_jpeg.cpp)
+add_library(paonav_web_lib STATIC web_options.cpp web_command.cpp web_server.cpp page_guard.cpp gateway.cpp gray_jpeg.cpp)
 target_include_directories(paonav_web_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(paonav_web_lib
   PUBLIC paonav::common paonav_civetweb nlohmann_json::nlohmann_json

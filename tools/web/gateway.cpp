@@ -69,6 +69,7 @@ Result<std::unique_ptr<Gateway>> Gateway::start(const WebOptions& options, const
   ServerOptions so;
   so.listen = options.listen;
   so.wwwDir = wwwDir;
+  so.allowedHosts = options.allowedHosts;
   Gateway* self = g.get();
   auto server = WebServer::start(so, [self](const std::string& text) { return self->handleRequest(text); });
   if (!server.ok()) return server.error();

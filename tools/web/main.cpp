@@ -31,6 +31,13 @@ The page goes NOT LIVE by itself when its WebSocket or the nav stream has been
 silent for more than 300 ms; it never shows a stale number as live. It keeps
 working across paonavd restarts and says when it lost paonavd.
 
+Only the page itself can command: the gateway answers only requests whose Host
+is an IP address, localhost or a name in [http] allowed_hosts (against DNS
+rebinding), and opens the command WebSocket only for the page's own Origin
+with the session token the page fetches from GET /session. A display that
+opens the page by name needs that name listed:
+  allowed_hosts = ["paonav-host.local"]        # in /etc/paonav/web.toml [http]
+
 Examples:
   paonav-web                                   # paonavd and tracker on this host, page on http://127.0.0.1:8080/
   paonav-web --listen 0.0.0.0:8080             # reachable from the theatre's network (no authentication!)

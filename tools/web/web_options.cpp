@@ -11,6 +11,10 @@ Result<WebOptions> readWebConfig(const TomlDocument& doc, WebOptions o) {
   o.deviceId = r.string("device_id", o.deviceId);
   o.listen = r.string("http.listen", o.listen);
   o.wwwDir = r.string("http.www_dir", o.wwwDir);
+  o.allowedHosts = r.strings("http.allowed_hosts", o.allowedHosts);
+  for (const auto& h : o.allowedHosts)
+    if (h.empty() || h.find_first_of(":/ []") != std::string::npos)
+      r.fail("http.allowed_hosts", "\"" + h + "\" is not a host name (no port, scheme or path)");
   o.nav = r.string("paonavd.nav", o.nav);
   o.command = r.string("paonavd.command", o.command);
   o.commandTimeoutMs =

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "paonav/common/config.h"
 #include "paonav/common/link_security.h"
@@ -18,6 +19,10 @@ struct WebOptions {
   // The page (index.html, app.js, style.css). Empty: found next to the
   // binary (build tree: <dir>/www; installed: <prefix>/share/paonav/www).
   std::string wwwDir;
+  // Host names the page may be opened under besides IP addresses and
+  // localhost (e.g. the theatre display's "paonav-host.local"). Any other
+  // Host is refused: it is how DNS rebinding reaches a loopback server.
+  std::vector<std::string> allowedHosts;
   std::string nav = "tcp://localhost:5560";      // paonavd PUB "nav", "health"
   std::string command = "tcp://localhost:5561";  // paonavd REP commands
   std::string frames = "tcp://localhost:5550";   // paonav-tracker PUB "frame"; "" = no camera image

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "page_guard.h"
 #include "paonav/common/log.h"
 
 namespace paonav::web {
@@ -73,6 +74,8 @@ void queueText(Client& c, std::string text) {
 }  // namespace
 
 struct WebServer::Impl {
+  explicit Impl(PageGuard g) : guard(std::move(g)) {}
+  PageGuard guard;
   RequestHandler onRequest;
   mutable std::mutex m;
   std::map<const mg_connection*, std::shared_ptr<Client>> clients;
@@ -116,9 +119,43 @@ struct WebServer::Impl {
 
 namespace {
 
-int onConnect(const mg_connection*, void*) {
-  return 0;
-}  // 0: accept
+// Every request, before civetweb serves a file or upgrades /ws: a Host that
+// is not ours (DNS rebinding) gets 421 and nothing else.
+int onBeginRequest(mg_connection* conn) {
+  auto* impl = static_cast<WebServer::Impl*>(mg_get_user_data(mg_get_context(conn)));
+  const std::string why = impl->guard.checkHost(mg_get_header(conn, "Host"));
+  if (why.empty()) return 0;  // 0: civetweb goes on
+  PAONAV_LOG(kWarn, "web") << "refused a request: " << why;
+  mg_send_http_error(conn, 421, "%s", why.c_str());
+  return 421;
+}
+
+int onSession(mg_connection* conn, void* data) {
+  auto* impl = static_cast<WebServer::Impl*>(data);
+  const std::string why = impl->guard.checkSession(mg_get_header(conn, "Host"), mg_get_header(conn, "Origin"));
+  if (!why.empty()) {
+    PAONAV_LOG(kWarn, "web") << "refused GET /session: " << why;
+    mg_send_http_error(conn, 403, "%s", why.c_str());
+    return 403;
+  }
+  const std::string body = impl->guard.sessionJson();
+  mg_printf(conn,
+            "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nCache-Control: no-store\r\n"
+            "Content-Length: %zu\r\nConnection: close\r\n\r\n",
+            body.size());
+  mg_write(conn, body.data(), body.size());
+  return 200;
+}
+
+int onConnect(const mg_connection* conn, void* data) {
+  auto* impl = static_cast<WebServer::Impl*>(data);
+  const mg_request_info* ri = mg_get_request_info(conn);
+  const std::string why = impl->guard.checkWebSocket(mg_get_header(conn, "Host"), mg_get_header(conn, "Origin"),
+                                                     ri ? ri->query_string : nullptr);
+  if (why.empty()) return 0;  // 0: accept
+  PAONAV_LOG(kWarn, "web") << "refused a WebSocket on /ws from " << (ri ? ri->remote_addr : "?") << ": " << why;
+  return 1;  // civetweb closes the connection: no command is relayed
+}
 
 void onReady(mg_connection* conn, void* data) {
   auto* impl = static_cast<WebServer::Impl*>(data);
@@ -183,8 +220,10 @@ void onClose(const mg_connection* conn, void* cbdata) {
 }  // namespace
 
 Result<std::unique_ptr<WebServer>> WebServer::start(const ServerOptions& options, RequestHandler onRequest) {
+  auto guard = PageGuard::create(options.allowedHosts);
+  if (!guard.ok()) return guard.error();
   std::unique_ptr<WebServer> s(new WebServer);
-  s->impl_ = std::make_unique<Impl>();
+  s->impl_ = std::make_unique<Impl>(std::move(guard).value());
   s->impl_->onRequest = std::move(onRequest);
   Impl* impl = s->impl_.get();
   s->impl_->worker = std::thread([impl] { impl->work(); });
@@ -199,12 +238,14 @@ Result<std::unique_ptr<WebServer>> WebServer::start(const ServerOptions& options
     PAONAV_LOG(kWarn, "http") << message;
     return 1;
   };
+  cb.begin_request = onBeginRequest;
   mg_init_library(0);
-  s->ctx_ = mg_start(&cb, nullptr, opts);
+  s->ctx_ = mg_start(&cb, impl, opts);
   if (!s->ctx_)
     return Error(ErrorCode::kUnavailable,
                  "cannot listen on " + options.listen + " (port in use, or not an address of this machine?)");
-  mg_set_websocket_handler(s->ctx_, "/ws", onConnect, onReady, onData, onClose, s->impl_.get());
+  mg_set_request_handler(s->ctx_, "/session$", onSession, impl);
+  mg_set_websocket_handler(s->ctx_, "/ws", onConnect, onReady, onData, onClose, impl);
   mg_server_port ports[4];
   const int n = mg_get_server_ports(s->ctx_, 4, ports);
   s->port_ = n > 0 ? ports[0].port : 0;

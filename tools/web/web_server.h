@@ -6,10 +6,14 @@
 // message, the newest image and a short queue of command replies. A new nav
 // state or image replaces the one not yet sent, so a slow browser sees
 // fewer updates, never old ones, and never holds up the others.
+//
+// Every request passes a PageGuard: Host on all of them, Origin and the
+// session token (GET /session) on the WebSocket upgrade.
 
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "paonav/common/result.h"
 
@@ -22,6 +26,9 @@ struct ServerOptions {
   std::string listen = "127.0.0.1:8080";  // civetweb listening_ports
   std::string wwwDir;
   int threads = 8;  // civetweb worker threads (one per open connection)
+  // Host names the page may be loaded under besides IP literals and
+  // localhost ([http] allowed_hosts; see page_guard.h).
+  std::vector<std::string> allowedHosts;
 };
 
 class WebServer {
@@ -29,7 +36,8 @@ class WebServer {
   // Text message from a page; returns the reply to send it (empty: none).
   using RequestHandler = std::function<std::string(const std::string&)>;
 
-  // Errors: kUnavailable when the port cannot be bound (names it).
+  // Errors: kUnavailable when the port cannot be bound (names it) or no
+  // session token can be made.
   static Result<std::unique_ptr<WebServer>> start(const ServerOptions& options, RequestHandler onRequest);
   ~WebServer();
   WebServer(const WebServer&) = delete;

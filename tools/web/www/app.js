@@ -1,4 +1,5 @@
-// paonav-web's page: one WebSocket to the gateway (/ws), nothing else.
+// paonav-web's page: one WebSocket to the gateway (/ws), opened with the
+// session token that GET /session gives this page's origin only.
 // A number is shown only while it is live: the nav stream said `live`, and
 // both the WebSocket and the nav stream spoke within SILENT_MS.
 "use strict";
@@ -25,8 +26,18 @@ function fmt(v, digits = 1) { return Number.isFinite(v) ? v.toFixed(digits) : "�
 function signed(v) { return Number.isFinite(v) ? (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(1) + "°" : "—"; }
 
 // ---- WebSocket --------------------------------------------------------------
-function connect() {
-  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+// The gateway's token changes when it restarts: fetched again at every connect.
+async function sessionToken() {
+  const r = await fetch("/session", { cache: "no-store" });
+  if (!r.ok) throw new Error(`GET /session: HTTP ${r.status}`);
+  return (await r.json()).token;
+}
+
+async function connect() {
+  let token;
+  try { token = await sessionToken(); } catch (e) { setTimeout(connect, 500); return; }
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host +
+                           "/ws?token=" + encodeURIComponent(token));
   ws.binaryType = "arraybuffer";
   state.ws = ws;
   ws.onopen = () => { state.wsOpen = true; request({ command: "status" }); };
