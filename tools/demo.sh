@@ -129,7 +129,7 @@ print(d['side'], d['radiographic']['inclination_deg'], d['radiographic']['anteve
 # CURVE on every link, as in a packaged install: one key pair per program and
 # for this demo's CLI, the allow-lists, the host pinning both devices.
 keys="$work/keys"
-mkdir -p "$keys"
+mkdir -p "$keys" && chmod go-w "$keys"  # key files in a group/world-writable directory are refused
 for id in paonavd tracker marker demo-cli web; do
   "$cli_bin" keygen "$id" --dir "$keys" >/dev/null || die "paonav keygen $id failed"
 done

@@ -13,11 +13,16 @@ int runKeygen(const KeygenOptions& o) {
     return 2;
   }
   std::error_code ec;
-  std::filesystem::create_directories(o.dir, ec);
+  const bool created = std::filesystem::create_directories(o.dir, ec);
   if (ec) {
     std::cerr << "paonav keygen: cannot create " << o.dir << ": " << ec.message() << "\n";
     return 1;
   }
+  // Programs refuse key files in a directory group or others may write
+  // (they could replace a pinned key): a new one is made safe whatever the umask.
+  if (created)
+    std::filesystem::permissions(o.dir, std::filesystem::perms::group_write | std::filesystem::perms::others_write,
+                                 std::filesystem::perm_options::remove, ec);
   auto w = writeKeyPair(o.dir, o.name, o.force);
   if (!w.ok()) {
     std::cerr << "paonav keygen: " << w.error().message << "\n";
