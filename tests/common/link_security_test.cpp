@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
 #include "paonav/common/atomic_file.h"
 #include "paonav/common/curve_keys.h"
@@ -116,6 +117,95 @@ TEST(AllowList, EntriesRoundTripAndDuplicatesOrBadRolesAreRefused) {
   EXPECT_NE(r.error().message.find("role"), std::string::npos) << r.error().message;
   EXPECT_NE(r.error().message.find("bad.toml"), std::string::npos) << r.error().message;
   fs::remove_all(dir);
+}
+
+// Adversarial review (issue 11): the files that decide who may command and
+// which device is genuine are trusted whatever their mode. Anyone who can
+// write the allow-list adds a command key; anyone who can write a pinned
+// .pub file makes paonavd trust a rogue device.
+TEST(AdversaryKeyFiles, AnAllowListWritableByOthersIsRefused) {
+  const auto dir = freshDir("adv-allow");
+  auto a = writeKeyPair(dir, "surgeon");
+  ASSERT_TRUE(a.ok());
+  const fs::path list = dir / "clients.toml";
+  ASSERT_TRUE(appendAllowList(list, {"surgeon", KeyRole::kCommand, a->pair.keys.publicKey}).ok());
+  ASSERT_EQ(::chmod(list.c_str(), 0666), 0);
+  auto read = readAllowList(list);
+  EXPECT_FALSE(read.ok()) << "a world-writable allow-list (mode 0666) was accepted";
+  fs::remove_all(dir);
+}
+
+TEST(AdversaryKeyFiles, APinnedPublicKeyWritableByOthersIsRefused) {
+  const auto dir = freshDir("adv-pub");
+  auto a = writeKeyPair(dir, "marker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0666), 0);
+  auto pub = readPublicKeyFile(a->publicFile);
+  EXPECT_FALSE(pub.ok()) << "a world-writable pinned device key (mode 0666) was accepted";
+  fs::remove_all(dir);
+}
+
+TEST(CurveKeyFiles, AKeyFileInADirectoryOthersCanWriteIsRefused) {
+  const auto dir = freshDir("open-dir");
+  auto a = writeKeyPair(dir, "tracker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(dir.c_str(), 0777), 0);  // anyone could replace tracker.pub
+  auto pub = readPublicKeyFile(a->publicFile);
+  ASSERT_FALSE(pub.ok());
+  EXPECT_NE(pub.error().message.find("chmod go-w " + dir.string()), std::string::npos) << pub.error().message;
+  ASSERT_EQ(::chmod(dir.c_str(), 01777), 0);  // sticky, as /tmp: others cannot replace our file
+  EXPECT_TRUE(readPublicKeyFile(a->publicFile).ok());
+  ASSERT_EQ(::chmod(dir.c_str(), 0755), 0);
+  EXPECT_TRUE(readPublicKeyFile(a->publicFile).ok());
+  fs::remove_all(dir);
+}
+
+TEST(CurveKeyFiles, ALinkIsJudgedByTheFileItOpens) {
+  const auto dir = freshDir("link");
+  auto a = writeKeyPair(dir, "marker");
+  ASSERT_TRUE(a.ok());
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0666), 0);
+  const fs::path link = dir / "pinned.pub";
+  fs::create_symlink(a->publicFile, link);  // a symlink's own mode says nothing
+  auto pub = readPublicKeyFile(link);
+  ASSERT_FALSE(pub.ok());
+  EXPECT_NE(pub.error().message.find("chmod 644"), std::string::npos) << pub.error().message;
+  ASSERT_EQ(::chmod(a->publicFile.c_str(), 0644), 0);
+  EXPECT_TRUE(readPublicKeyFile(link).ok());
+  fs::remove_all(dir);
+}
+
+// Anyone who reaches a CURVE port can offer a new key per handshake; the
+// handler's per-key repeat counts must not grow with them. ZAP requests go
+// straight to the handler's socket here (what libzmq sends for each
+// handshake), so the flood is fast.
+TEST(ZapHandler, ANewKeyPerRefusedHandshakeKeepsItsTableBounded) {
+  auto zap = ZapHandler::instance();
+  ASSERT_TRUE(zap.ok()) << zap.error().describe();
+  (*zap)->setDomain("flood-test", {}, {KeyRole::kCommand});
+  (*zap)->setLogRefusals(false);
+  zmq::socket_t req(sharedContext(), zmq::socket_type::req);
+  req.set(zmq::sockopt::rcvtimeo, 3000);
+  req.connect("inproc://zeromq.zap.01");
+  const size_t n = ZapHandler::kMaxTrackedRefusers + 300;
+  for (size_t i = 0; i < n; ++i) {
+    std::string key(32, '\0');
+    for (size_t b = 0; b < sizeof i; ++b) key[b] = static_cast<char>((i >> (8 * b)) & 0xff);
+    const std::vector<std::string> parts{"1.0", std::to_string(i), "flood-test", "10.0.0.9", "", "CURVE", key};
+    for (size_t p = 0; p < parts.size(); ++p)
+      req.send(zmq::buffer(parts[p]), p + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    std::vector<std::string> reply;
+    zmq::message_t m;
+    do {
+      ASSERT_TRUE(req.recv(m)) << "the ZAP handler did not answer request " << i;
+      reply.push_back(m.to_string());
+    } while (m.more());
+    ASSERT_GE(reply.size(), 3u);
+    ASSERT_EQ(reply[2], "400") << "an unknown key was not refused";
+  }
+  EXPECT_LE((*zap)->trackedRefusers(), ZapHandler::kMaxTrackedRefusers);
+  (void)(*zap)->takeEvents();
+  (*zap)->setLogRefusals(true);
 }
 
 TEST(LinkSecurity, CurveWithoutKeysRefusesToStartAndSaysHowToFixIt) {
