@@ -9,7 +9,7 @@ add_library(paonav_host STATIC
   src/detection/marker_detector.cpp
   src/pose/planar_pose.cpp
   src/fusion/orientation_filter.cpp src/fusion/mekf_filter.cpp src/fusion/paper_filter.cpp
-  src/fusion/simple_filters.cpp
+  src/fusion/simple_filters.cpp src/fusion/alignment_drift.cpp
   src/calibration/hand_eye.cpp src/calibration/pair_collector.cpp
   src/registration/app_registration.cpp
   src/tracking/tracking_reference.cpp)

@@ -250,6 +250,9 @@ NavEstimate PipelineImpl::estimate(TimeNs t) const {
   n.consistencyUpdates = e.consistencyUpdates;
   n.gatedRun = e.gatedRun;
   n.reinitialisations = e.reinitialisations;
+  n.alignmentDrifting = e.alignmentDrifting;
+  n.alignmentDriftDeg = e.alignmentDriftDeg;
+  n.alignmentDriftS = e.alignmentDriftS;
   return n;
 }
 

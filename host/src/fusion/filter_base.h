@@ -7,13 +7,17 @@
 #include <optional>
 #include <utility>
 
+#include "alignment_drift.h"
 #include "paonav/host/fusion/orientation_filter.h"
 
 namespace paonav::host {
 
 class FilterBase : public OrientationFilter {
  public:
-  explicit FilterBase(const FusionOptions& options) : options_(options) {}
+  explicit FilterBase(const FusionOptions& options)
+      : options_(options),
+        drift_(options.alignmentRandomWalkDegPerSqrtS, options.consistencyDriftWindowS,
+               chiSquareQuantile(3, options.consistencyP)) {}
 
   FusionKind kind() const override { return options_.kind; }
   bool needsImu() const override { return true; }
@@ -44,6 +48,8 @@ class FilterBase : public OrientationFilter {
   }
 
   void recordConsistency(double nis, int dof, bool gated);
+  // After an accepted update: whether the estimated alignment drifts.
+  void checkAlignmentDrift();
 
   FusionOptions options_;
   std::optional<Quat> qAI_;           // R_A_I
@@ -59,6 +65,8 @@ class FilterBase : public OrientationFilter {
   std::deque<std::pair<double, int>> consistency_;  // (NIS, dof) of the last updates
   bool disagreement_ = false;
   uint64_t reinits_ = 0;
+  AlignmentDriftCheck drift_;
+  bool drifting_ = false;
 };
 
 }  // namespace paonav::host

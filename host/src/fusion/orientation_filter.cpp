@@ -70,8 +70,19 @@ void FilterBase::recordConsistency(double nis, int dof, bool gated) {
   }
   const bool windowBad = sum > chiSquareQuantile(dofs, options_.consistencyP);
   const bool runBad = gated && consecutiveRejected_ >= options_.consistencyGatedRun;
-  if (windowBad || runBad) disagreement_ = true;
+  // The window's updates before a gated run were consistent with a state the
+  // run says is wrong: only a full window of updates after it clears the flag.
+  if (runBad) consistency_.clear();
+  if (windowBad || runBad || drifting_) disagreement_ = true;
   else if (consistency_.size() == n && consecutiveRejected_ == 0) disagreement_ = false;
+}
+
+void FilterBase::checkAlignmentDrift() {
+  if (options_.consistencyDriftWindowS <= 0.0) return;
+  FilterEstimate e;
+  fillEstimate(&e);
+  if (e.alignmentSigmaDeg <= 0.0) return;  // this filter does not estimate R_C_R
+  drifting_ = drift_.add(t_, e.qCR, deg2rad(e.alignmentSigmaDeg));
 }
 
 Status FilterBase::setCalibration(const Quat& qAI) {
@@ -93,6 +104,8 @@ void FilterBase::reset() {
   lastNis_ = 0.0;
   consistency_.clear();
   disagreement_ = false;
+  drift_.clear();
+  drifting_ = false;
   resetState();
 }
 
@@ -134,9 +147,14 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
     }
     const bool wasReinit = valid_;
     if (wasReinit) {
-      // Re-initialising after a run of rejections is itself a disagreement.
+      // Re-initialising after a run of rejections is itself a disagreement,
+      // and the window before it vouches for nothing: a full window of
+      // updates after it is needed to clear the flag. The drift check keeps
+      // its history, so a re-initialisation that adopts a marker reading far
+      // from the alignment it had stays flagged.
       ++reinits_;
       disagreement_ = true;
+      consistency_.clear();
     }
     valid_ = true;
     consecutiveRejected_ = 0;
@@ -146,6 +164,8 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
     lastOpticalT_ = t_;
     ++accepted_;
     lastNis_ = 0.0;
+    checkAlignmentDrift();
+    if (drifting_) disagreement_ = true;
     return u;
   }
   if (ignoresMarker()) {
@@ -165,6 +185,7 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
   }
   doUpdate(zq, sigma);
   consecutiveRejected_ = 0;
+  checkAlignmentDrift();
   recordConsistency(cNis, cDof, false);
   lastOpticalT_ = t_;
   ++accepted_;
@@ -189,6 +210,9 @@ FilterEstimate FilterBase::estimate() const {
     dofs += d;
   }
   e.consistencyBound = chiSquareQuantile(dofs, options_.consistencyP);
+  e.alignmentDrifting = drifting_;
+  e.alignmentDriftDeg = drift_.lastChangeDeg();
+  e.alignmentDriftS = drift_.lastOverS();
   if (lastOpticalT_) {
     e.timeSinceOpticalS = nsToSec(t_ - *lastOpticalT_);
     e.optical = e.timeSinceOpticalS <= options_.opticalTimeoutS;

@@ -66,6 +66,14 @@ struct FusionOptions {
   int consistencyWindow = 10;
   double consistencyP = 0.999;
   int consistencyGatedRun = 5;
+  // The slow half of the check (alignment_drift.h), for filters that
+  // estimate R_C_R: the alignment moving beyond its random walk and its
+  // uncertainty (chi-square at consistencyP) against any of its estimates of
+  // the last consistencyDriftWindowS seconds flags `disagreement` too
+  // (0: off). 10 s flags a steady drift of more than ~0.09 deg/s (derivation
+  // in alignment_drift.h) and not the 3 deg/min heading drift a consistent
+  // run may have.
+  double consistencyDriftWindowS = 10.0;
 };
 
 struct MarkerObservation {
@@ -102,6 +110,9 @@ struct FilterEstimate {
   int consistencyUpdates = 0;     // updates in the window
   int gatedRun = 0;               // gated updates in a row
   uint64_t reinitialisations = 0; // re-initialisations after a run of rejections
+  bool alignmentDrifting = false; // R_C_R moved beyond its model (consistencyDriftWindowS)
+  double alignmentDriftDeg = 0.0; // the largest such move at the last update, degrees,
+  double alignmentDriftS = 0.0;   // and over how many seconds
 };
 
 class OrientationFilter {

@@ -1,0 +1,55 @@
+#pragma once
+// The slow half of the camera/IMU consistency check (DESIGN §7). The NIS
+// window sees a disagreement only while it is faster than the filter can
+// absorb it: the alignment R_C_R is a random walk in the model, so a slow
+// one (an IMU whose gyro drifts, a camera that repeats one frame while the
+// fragment turns slowly) moves the estimated alignment instead and the NIS
+// stays small. The alignment is what betrays it: the camera is rigid to the
+// pelvis and the IMU's reference drifts only with its yaw, so R_C_R may move
+// between two accepted updates only as much as the model's random walk
+// (alignmentRandomWalkDegPerSqrtS) and the two estimates' own uncertainty
+// allow. This compares the newest alignment with those of the last
+// windowS seconds and flags a change beyond the chi-square bound.
+//
+// Detection limit: a steady drift r is flagged within the window when
+// r * W > sqrt(chi2(3, p) * (q^2 W + 2 s^2)), q the random walk density and
+// s the alignment's sigma. With the defaults (q 0.05 deg/sqrt(s), W 20 s,
+// p 0.999: chi2 16.27, s ~0.1 deg) that is r > ~0.05 deg/s (3 deg/min);
+// a real IMUPLUS heading drift is 0.5-1 deg/min (the simulator's 0.5).
+
+#include <deque>
+
+#include "paonav/common/clock.h"
+#include "paonav/common/rotation.h"
+
+namespace paonav::host {
+
+class AlignmentDriftCheck {
+ public:
+  AlignmentDriftCheck(double randomWalkDegPerSqrtS, double windowS, double chi2Bound)
+      : randomWalkRad_(deg2rad(randomWalkDegPerSqrtS)), windowNs_(secToNs(windowS)), bound_(chi2Bound) {}
+
+  // The alignment after an accepted update at t (ns, increasing) and its
+  // 1-sigma uncertainty (rad). True when it moved beyond the bound from one
+  // of the last windowS seconds.
+  bool add(TimeNs t, const Quat& qCR, double sigmaRad);
+  void clear() { history_.clear(); }
+  // The largest normalised change (squared, in units of the bound's chi2) of the last add().
+  double lastStatistic() const { return lastStatistic_; }
+  double lastChangeDeg() const { return lastChangeDeg_; }
+  double lastOverS() const { return lastOverS_; }
+
+ private:
+  struct Entry {
+    TimeNs t;
+    Quat qCR;
+    double sigmaRad;
+  };
+  double randomWalkRad_;
+  TimeNs windowNs_;
+  double bound_;
+  std::deque<Entry> history_;  // one entry per kSpacingNs at most
+  double lastStatistic_ = 0.0, lastChangeDeg_ = 0.0, lastOverS_ = 0.0;
+};
+
+}  // namespace paonav::host
