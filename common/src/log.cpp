@@ -1,5 +1,7 @@
 #include "paonav/common/log.h"
+#include "paonav/common/escape.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <mutex>
@@ -55,3 +57,24 @@ void write(Level level, std::string_view component, std::string_view message) {
 }
 
 }  // namespace paonav::log
+
+namespace paonav {
+
+std::string escapeForLog(std::string_view text, size_t maxBytes) {
+  std::string out;
+  const size_t n = std::min(text.size(), maxBytes);
+  for (size_t i = 0; i < n; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
+      out.push_back(static_cast<char>(c));
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+      out += buf;
+    }
+  }
+  if (text.size() > n) out += "... (" + std::to_string(text.size()) + " bytes)";
+  return out;
+}
+
+}  // namespace paonav

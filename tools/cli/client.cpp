@@ -2,6 +2,7 @@
 
 #include "paonav/common/clock.h"
 #include "paonav/common/curve_keys.h"
+#include "paonav/common/escape.h"
 #include "paonav/common/proto_util.h"
 
 namespace paonav::cli {
@@ -66,8 +67,9 @@ std::string replyCodeText(v1::ReplyCode code) {
 }
 
 std::string describeReply(const v1::CommandReply& reply) {
-  std::string s = replyCodeText(reply.code()) + ": " + reply.message();
-  if (!reply.argument().empty()) s += " [argument: " + reply.argument() + "]";
+  // Escaped as the nav line is: the message may quote what a device sent.
+  std::string s = replyCodeText(reply.code()) + ": " + escapeForLog(reply.message(), 2000);
+  if (!reply.argument().empty()) s += " [argument: " + escapeForLog(reply.argument()) + "]";
   return s;
 }
 

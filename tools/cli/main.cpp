@@ -14,6 +14,7 @@
 
 #include "client.h"
 #include "paonav/common/clock.h"
+#include "paonav/common/escape.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/common/signals.h"
 #include "paonav/common/transport.h"
@@ -317,7 +318,7 @@ int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
     }
     if (s->message() != lastSolveFailure && !json) {
       finishLine();
-      std::cout << "  not yet: " << s->message() << "\n";
+      std::cout << "  not yet: " << escapeForLog(s->message(), 2000) << "\n";
     }
     lastSolveFailure = s->message();
   }

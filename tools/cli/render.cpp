@@ -5,6 +5,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include "paonav/common/escape.h"
+
 namespace paonav::cli {
 namespace {
 
@@ -13,6 +15,10 @@ std::string signedFixed(double v, int prec = 1) {
   o << std::showpos << std::fixed << std::setprecision(prec) << v;
   return o.str();
 }
+
+// Text from paonavd (and through it from the devices) is printed escaped:
+// a control byte in it could move the cursor and rewrite the line.
+std::string safe(const std::string& text) { return escapeForLog(text, 2000); }
 
 std::string link(const char* name, const v1::LinkStatus& l) {
   std::ostringstream o;
@@ -53,7 +59,7 @@ std::string navLine(const v1::NavState& nav, const TruthSample* truth) {
   o << std::setprecision(2) << "  q " << nav.quality().score() << std::setprecision(1) << " sd "
     << nav.quality().orientation_sigma_deg() << "deg";
   if (nav.time_since_optical_fix_s() >= 0) o << " fix " << std::setprecision(2) << nav.time_since_optical_fix_s() << "s";
-  if (!nav.live() && !nav.reason().empty()) o << "  (" << nav.reason() << ")";
+  if (!nav.live() && !nav.reason().empty()) o << "  (" << safe(nav.reason()) << ")";
   return o.str();
 }
 
@@ -61,9 +67,9 @@ std::string statusText(const v1::StatusReply& s, double clockWarnMs) {
   const auto& nav = s.nav();
   std::ostringstream o;
   o << std::fixed << std::setprecision(2);
-  o << "paonavd " << s.version() << ", state in " << s.state_dir() << "\n";
-  o << "mode:         " << modeText(nav.mode()) << (nav.live() ? " (live)" : " (not live)") << " - " << nav.reason() << "\n";
-  o << "marker:       id " << nav.marker_id() << ", fusion " << nav.fusion() << "\n";
+  o << "paonavd " << safe(s.version()) << ", state in " << safe(s.state_dir()) << "\n";
+  o << "mode:         " << modeText(nav.mode()) << (nav.live() ? " (live)" : " (not live)") << " - " << safe(nav.reason()) << "\n";
+  o << "marker:       id " << safe(nav.marker_id()) << ", fusion " << safe(nav.fusion()) << "\n";
   o << "calibration:  ";
   if (s.calibrated())
     o << "yes, residual " << s.calibration().residual_deg() << " deg, leave-one-out " << s.calibration().leave_one_out_deg()
@@ -91,7 +97,7 @@ std::string statusText(const v1::StatusReply& s, double clockWarnMs) {
   o << "links:        " << link("tracker", nav.tracker()) << ", " << link("marker", nav.marker()) << "\n";
   o << "clients:      nav " << (s.nav_encrypted() ? "CURVE (allow-list)" : "PLAINTEXT") << ", command "
     << (s.command_encrypted() ? "CURVE (allow-list, role command)" : "PLAINTEXT")
-    << (s.client_key_id().empty() ? "" : ", you are \"" + s.client_key_id() + "\"") << "\n";
+    << (s.client_key_id().empty() ? "" : ", you are \"" + safe(s.client_key_id()) + "\"") << "\n";
   o << "clocks:       " << clockText(nav.latency(), clockWarnMs) << "\n";
   return o.str();
 }
@@ -127,7 +133,7 @@ std::string progressLine(const v1::CalibrationProgress& p, int width) {
   o << "[" << std::string(static_cast<size_t>(filled), '#') << std::string(static_cast<size_t>(width - filled), '.') << "] "
     << std::setw(2) << p.pairs() << "/" << p.pairs_wanted() << " pairs  spread " << std::fixed << std::setprecision(2)
     << p.axis_spread() << "/" << p.axis_spread_wanted() << "  " << (p.marker_seen() ? "seen " : "---- ")
-    << (p.marker_still() ? "still " : "----- ") << " " << p.hint();
+    << (p.marker_still() ? "still " : "----- ") << " " << safe(p.hint());
   return o.str();
 }
 

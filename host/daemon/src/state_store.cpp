@@ -110,23 +110,6 @@ std::string checkTracking(const v1::TrackingReferenceRecord& r, const std::strin
 bool validInclinationDeg(double v) { return std::isfinite(v) && v >= 0.0 && v <= 90.0; }
 bool validAnteversionDeg(double v) { return std::isfinite(v) && v >= -60.0 && v <= 60.0; }
 
-std::string escapeForLog(std::string_view text, size_t maxBytes) {
-  std::string out;
-  const size_t n = std::min(text.size(), maxBytes);
-  for (size_t i = 0; i < n; ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\\') {
-      out.push_back(static_cast<char>(c));
-    } else {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
-      out += buf;
-    }
-  }
-  if (text.size() > n) out += "... (" + std::to_string(text.size()) + " bytes)";
-  return out;
-}
-
 Result<StateKey> loadOrCreateStateKey(const std::filesystem::path& path) {
   if (sodium_init() < 0) return Error(ErrorCode::kInternal, "libsodium failed to initialise");
   StateKey key;

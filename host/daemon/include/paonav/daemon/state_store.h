@@ -27,6 +27,7 @@
 #include <string_view>
 #include <vector>
 
+#include "paonav/common/escape.h"
 #include "paonav/common/result.h"
 #include "paonav/v1/state.pb.h"
 
@@ -124,9 +125,5 @@ class StateStore {
 // The ranges a command accepts, and so a restored record (radiographic, degrees).
 bool validInclinationDeg(double v);
 bool validAnteversionDeg(double v);
-
-// Text from a file, fit for one journal line: printable ASCII as is, other
-// bytes as \xNN, at most maxBytes of the input (then "... (N bytes)").
-std::string escapeForLog(std::string_view text, size_t maxBytes = 120);
 
 }  // namespace paonav::daemon
