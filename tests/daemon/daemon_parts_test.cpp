@@ -484,6 +484,36 @@ TEST(JpegDecoder, DecodesGrayJpegAndRefusesGarbage) {
   EXPECT_FALSE(d.decode(jpeg, &g, 100).ok());  // larger than the pixel limit
 }
 
+// A progressive JPEG can hold any number of scans, each a pass over the
+// whole image: refused from its headers, before any decoding; a baseline one
+// reports its size from the headers alone.
+TEST(JpegDecoder, AProgressiveJpegIsRefusedBeforeDecoding) {
+  const int w = 64, h = 32;
+  std::vector<uint8_t> img(static_cast<size_t>(w * h), 100);
+  auto encode = [&](int flags) {
+    tjhandle enc = tjInitCompress();
+    unsigned char* out = nullptr;
+    unsigned long size = 0;
+    EXPECT_EQ(tjCompress2(enc, img.data(), w, w, h, TJPF_GRAY, &out, &size, TJSAMP_GRAY, 90, flags), 0);
+    std::string jpeg(reinterpret_cast<char*>(out), size);
+    tjFree(out);
+    tjDestroy(enc);
+    return jpeg;
+  };
+  JpegDecoder d;
+  auto baseline = d.inspect(encode(0));
+  ASSERT_TRUE(baseline.ok()) << baseline.error().describe();
+  EXPECT_EQ(baseline->width, w);
+  EXPECT_EQ(baseline->height, h);
+  const std::string progressive = encode(TJFLAG_PROGRESSIVE);
+  auto info = d.inspect(progressive);
+  ASSERT_FALSE(info.ok());
+  EXPECT_NE(info.error().message.find("progressive"), std::string::npos) << info.error().message;
+  GrayImage g;
+  EXPECT_FALSE(d.decode(progressive, &g).ok());
+  EXPECT_FALSE(d.inspect(std::string("\xff\xd8\xff\xda\x00\x02", 6)).ok());  // a scan before any frame header
+}
+
 }  // namespace
 }  // namespace paonav::daemon
 
