@@ -20,6 +20,7 @@
 #include "paonav/daemon/state_store.h"
 #include "paonav/host/tracking/tracking_reference.h"
 #include "paonav/v1/command.pb.h"
+#include "paonav/v1/health.pb.h"
 #include "paonav/v1/nav.pb.h"
 #include "test_support.h"
 
@@ -378,6 +379,69 @@ TEST_F(TrackingDaemon, AFrozenImuQuaternionWhileTheGyroTurnsIsNotLive) {
   EXPECT_FALSE(n->live());
 }
 
+// A command-role client that pipelines requests (a DEALER needs no reply
+// before the next one) keeps the command queue full: paonavd serves a few
+// per pass of its loop, so the devices' samples are still processed and the
+// nav states still live and right.
+TEST_F(TrackingDaemon, PipelinedCommandsDoNotStopTheNavOutput) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  zmq::context_t ctx;
+  zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
+  dealer.set(zmq::sockopt::linger, 0);
+  dealer.connect(daemon_->commandEndpoint());
+  v1::Command status;
+  status.mutable_status();
+  const std::string request = status.SerializeAsString();
+  uint64_t sent = 0, replies = 0;
+  int live = 0, wrong = 0;
+  const TimeNs end = MonotonicClock::instance().now() + secToNs(1.5);
+  while (MonotonicClock::instance().now() < end) {
+    // Top the queue up to its high-water mark: the daemon never finds it empty.
+    for (;;) {
+      zmq::message_t empty;
+      if (!dealer.send(empty, zmq::send_flags::sndmore | zmq::send_flags::dontwait)) break;
+      (void)dealer.send(zmq::buffer(request), zmq::send_flags::dontwait);
+      ++sent;
+    }
+    for (zmq::message_t part; dealer.recv(part, zmq::recv_flags::dontwait);)
+      if (!part.more() && part.size() > 0) ++replies;
+    devices_->step();
+    auto m = nav_->receive(1);
+    if (!m.ok() || !*m) continue;
+    v1::NavState n;
+    if (!n.ParseFromString((*m)->payload) || !n.live()) continue;
+    ++live;
+    if (liveError(n) > kToleranceDeg) ++wrong;
+  }
+  EXPECT_GT(replies, 0u) << "the commands must be served too";
+  EXPECT_GT(sent, replies) << "the queue was never full: the test did not flood";
+  EXPECT_GT(live, 50) << "nav output starved by " << sent << " pipelined commands (" << replies << " replies)";
+  EXPECT_EQ(wrong, 0);
+}
+
+// A device's health text is its own: it reaches the nav reason escaped and
+// bounded, whatever bytes and length it has.
+TEST_F(TrackingDaemon, ADevicesHealthTextReachesTheReasonEscapedAndBounded) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  v1::DeviceHealth h;
+  auto* header = h.mutable_header();
+  const TimeNs now = MonotonicClock::instance().now();
+  header->set_device_id(devices_->markerDeviceId);
+  header->set_session_id(devices_->session);
+  header->set_sequence(1);  // health has its own sequence
+  header->set_capture_time_ns(now);
+  header->set_publish_time_ns(now);
+  h.set_level(v1::HEALTH_LEVEL_FAULT);
+  h.set_message("i2c\r\x1b[2KTRACKING_OPTICAL live" + std::string(60000, 'x'));
+  ASSERT_TRUE(devices_->marker().publish("health", h).ok());
+  auto n = pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_FAULT; }, 2.0);
+  ASSERT_TRUE(n.has_value());
+  EXPECT_FALSE(n->live());
+  EXPECT_NE(n->reason().find("marker fault: i2c\\x0d\\x1b[2K"), std::string::npos) << n->reason().substr(0, 200);
+  EXPECT_LT(n->reason().size(), 1000u);
+  for (unsigned char c : n->reason()) ASSERT_TRUE(c >= 0x20 && c < 0x7f) << "raw byte 0x" << std::hex << int(c);
+}
+
 // ---- Adversarial review of issue 11: probes that fail while the path is open.
 
 // Whether any line of the audit log and its rotated files contains `text`.
@@ -435,10 +499,11 @@ TEST_F(AdversaryTrackingDaemon, AWhollyRepeatedImuSampleWhileTheMarkerIsHiddenIs
 // command role (any holder of the marker's key, or anyone in plaintext mode).
 TEST_F(AdversaryTrackingDaemon, AMarkerButtonCommandCannotForceAwayTheRunningT0) {
   ASSERT_TRUE(pumpUntil(liveOptical));
-  // The fragment held still for the registration window (the button's case).
+  // The fragment held still for the registration window (the button's case);
+  // a still gyro reads its noise, not bit-identical zeros (those are a hung chip).
   const Quat still = orientationAt(MonotonicClock::instance().now());
   devices_->imuOrientation = [still](TimeNs) { return still; };
-  devices_->imuRate = [](TimeNs) { return Vec3::Zero(); };
+  devices_->imuRate = gyroNoise;
   pumpFor(2.5);
   v1::Command c;
   c.mutable_header()->set_device_id(devices_->markerDeviceId);

@@ -41,6 +41,23 @@ inline int portOf(const std::string& endpoint) { return std::stoi(endpoint.subst
 // A port nobody listens on (bound once, then released).
 inline int unusedPort() { return paonav::testing::freeTcpPort(); }
 
+// A still gyro's reading: a real one is never exactly zero (the BNO055's
+// noise is ~0.1 deg/s), and paonavd takes a sample repeated bit for bit,
+// rate included, for a hung chip. Deterministic in t: +-0.1 deg/s per axis.
+inline Vec3 gyroNoise(TimeNs t) {
+  uint64_t x = static_cast<uint64_t>(t) + 0x9e3779b97f4a7c15ull;  // splitmix64
+  Vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    x += 0x9e3779b97f4a7c15ull;
+    uint64_t z = x;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    v[i] = (static_cast<double>(z >> 11) / 9007199254740992.0 * 2.0 - 1.0) * 0.1 * kPi / 180.0;
+  }
+  return v;
+}
+
 // Stand-ins for the tracker and the marker: real sockets, valid messages.
 class FakeDevices {
  public:
@@ -62,7 +79,7 @@ class FakeDevices {
   TimeNs imuCaptureOffset = 0;            // added to the IMU capture time (a clock that jumped)
   // R_R_I and the gyro rate as functions of the capture time (default: still).
   std::function<Quat(TimeNs)> imuOrientation = [](TimeNs) { return Quat::Identity(); };
-  std::function<Vec3(TimeNs)> imuRate = [](TimeNs) { return Vec3::Zero(); };
+  std::function<Vec3(TimeNs)> imuRate = gyroNoise;
   // One crafted IMU sample, in sequence, stamped at captureTime.
   void publishImuAt(TimeNs captureTime, const Quat& q) {
     v1::ImuSample s;

@@ -3,7 +3,7 @@
 // does not see, so the estimate is wrong by more than 2 deg while nothing
 // says the camera and the IMU disagree. paonavd keeps such a state live:
 // workflow.cpp only takes `live` away on `disagreement`, and in IMU-only
-// mode only after max_imu_only_s (60 s by default).
+// mode only after max_imu_only_s.
 //
 // Both probes sweep the rate of the fault and print, per rate, whether and
 // when it was flagged and the largest unflagged error.
@@ -20,7 +20,10 @@ namespace {
 
 const Quat kQAI = expQuat(Vec3(0.3, -0.2, 1.0));
 const Quat kQCR = expQuat(Vec3(2.0, 0.4, -0.3));
-constexpr double kMaxImuOnlyS = 60.0;  // WorkflowOptions::maxImuOnlyS default
+// WorkflowOptions::maxImuOnlyS default: paonavd stops showing IMU-only
+// estimates as live after it (20 s, derived in workflow.h from what this
+// consistency check leaves unseen), so the probe runs that long occluded.
+constexpr double kMaxImuOnlyS = 20.0;
 constexpr double kWrongDeg = 2.0;
 
 struct Outcome {

@@ -23,6 +23,10 @@ namespace paonav::daemon {
 namespace {
 
 constexpr size_t kMaxCommandBytes = 64 * 1024;
+// Commands served per pass of the loop: a client that pipelines requests
+// (a DEALER needs no reply before its next request) must not keep the loop
+// from the devices' samples; the rest wait for the next pass (milliseconds).
+constexpr int kCommandsPerPass = 4;
 
 }  // namespace
 
@@ -45,7 +49,8 @@ Daemon::Daemon(DaemonConfig config, PipelineFactory factory, const Clock& clock)
       clock_(clock),
       sessionId_(newSessionId()),
       navStamper_(config_.deviceId, v1::DEVICE_ROLE_HOST, sessionId_),
-      healthStamper_(config_.deviceId, v1::DEVICE_ROLE_HOST, sessionId_) {
+      healthStamper_(config_.deviceId, v1::DEVICE_ROLE_HOST, sessionId_),
+      imuFreeze_(ImuFreezeOptions{config_.frozenTimeoutMs, config_.frozenMinRateDegS}) {
   if (!factory_) factory_ = [](const host::PipelineOptions& o) { return host::Pipeline::create(o); };
   LinkPolicy p;
   p.maxFutureNs = msToNs(config_.maxFutureMs);
@@ -227,7 +232,7 @@ void Daemon::drainSecurityEvents() {
 }
 
 void Daemon::serveCommands() {
-  for (;;) {
+  for (int served = 0; served < kCommandsPerPass; ++served) {
     auto r = commands_->receive(0);
     if (!r.ok() || !*r) return;
     // Authenticated by the ZAP handler, not taken from the request (DESIGN §7).

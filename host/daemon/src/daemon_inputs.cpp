@@ -22,6 +22,7 @@ namespace {
 constexpr size_t kMaxCommandBytes = 64 * 1024;  // the marker's button command
 constexpr size_t kMaxHealthBytes = 64 * 1024;
 constexpr TimeNs kMaxClockStepNs = 5 * kNsPerMs;
+constexpr size_t kMaxReasonBytes = 300;  // of one reason in the nav state (a device's health text is up to 64 KiB)
 
 std::string msText(double ms) {
   std::ostringstream o;
@@ -84,7 +85,7 @@ InputCondition Daemon::inputCondition(TimeNs now) const {
     if (!l->alarm().empty()) {
       c.alarm = true;
       reasons.push_back(l->alarm());
-      c.alarmText += (c.alarmText.empty() ? "" : "; ") + l->alarm();
+      c.alarmText += (c.alarmText.empty() ? "" : "; ") + escapeForLog(l->alarm(), kMaxReasonBytes);
     }
   }
   for (const DeviceLink* l : {&trackerLink_, &markerLink_}) {
@@ -111,16 +112,14 @@ InputCondition Daemon::inputCondition(TimeNs now) const {
       }
       if (stale) c.stale = true;
     }
-    if (frozenSince_ >= 0 && lastImuReceived_ >= 0 && lastImuReceived_ - frozenSince_ >= msToNs(config_.frozenTimeoutMs)) {
+    if (imuFreeze_.frozen()) {
       c.untrusted = true;
-      std::ostringstream m;
-      m.precision(3);
-      m << "marker IMU orientation frozen for " << nsToSec(lastImuReceived_ - frozenSince_) << " s while its gyro reports "
-        << frozenRateDegS_ << " deg/s";
-      reasons.push_back(m.str());
+      reasons.push_back(imuFreeze_.reason());
     }
   }
-  for (size_t i = 0; i < reasons.size(); ++i) c.reason += (i ? "; " : "") + reasons[i];
+  // Reasons quote what devices sent (a health message, an id): escaped and
+  // bounded, so a device cannot write control bytes to a client's terminal.
+  for (size_t i = 0; i < reasons.size(); ++i) c.reason += (i ? "; " : "") + escapeForLog(reasons[i], kMaxReasonBytes);
   return c;
 }
 
@@ -168,8 +167,7 @@ void Daemon::onImuMessage(const std::string& payload, TimeNs now) {
                                              : "IMU fusion epoch changed (" + std::to_string(imuEpoch_) + " -> " +
                                                    std::to_string(epoch) + ")");
     lastImuHost_ = -1;  // the buffer was cleared: no ordering against the old epoch
-    haveImuQ_ = false;
-    frozenSince_ = -1;
+    imuFreeze_.reset();
   }
   if (epoch != 0 || restarted) imuEpoch_ = epoch;
   imuEpochLast_ = epoch;
@@ -196,17 +194,11 @@ void Daemon::onImuMessage(const std::string& payload, TimeNs now) {
     return;
   }
   markerLink_.accepted(now);
-  // Frozen fusion: the chip repeats the same quaternion while its gyro turns.
-  const double rateDegS = rad2deg(w->norm());
-  const bool same = haveImuQ_ && q->coeffs() == lastImuQ_.coeffs();
-  if (same && rateDegS >= config_.frozenMinRateDegS) {
-    if (frozenSince_ < 0) frozenSince_ = now;
-    frozenRateDegS_ = rateDegS;
-  } else if (!same) {
-    frozenSince_ = -1;
+  std::optional<Vec3> gravity;
+  if (s.has_gravity_i()) {
+    if (auto g = fromProto(s.gravity_i()); g.ok()) gravity = *g;
   }
-  lastImuQ_ = *q;
-  haveImuQ_ = true;
+  imuFreeze_.add(m.t, *q, *w, gravity);
   lastImuHost_ = m.t;
   lastImuReceived_ = now;
   publishNav(m.t, now);
@@ -247,10 +239,19 @@ void Daemon::drainMarker(TimeNs now) {
         continue;
       }
       ++counters_.buttonCommands;
+      // The button asks for a plain registration and nothing more: the
+      // workflow gets a command built here, so nothing else the marker's
+      // message carries (force, a window, another request) is honoured;
+      // while tracking it is refused as a command without --force is.
+      v1::Command button;
+      *button.mutable_header() = c.header();
+      button.set_request_id(c.request_id());
+      button.mutable_register_app();
       const auto before = workflow_->auditState();
-      const auto reply = workflow_->handle(c, inputCondition(now));
+      const auto reply = workflow_->handle(button, inputCondition(now));
       PAONAV_LOG(kInfo, "marker") << "button: register_app -> " << v1::ReplyCode_Name(reply.code()) << ": " << reply.message();
-      // The marker's own link, authenticated (when CURVE is on) by its pinned key.
+      // The marker's own link, authenticated (when CURVE is on) by its pinned
+      // key; the command as received, so a force it carried is on record.
       auditCommand(c, CommandOrigin{"", config_.marker.data}, "marker_button", reply, before, workflow_->auditState());
     } else {
       markerLink_.reject();
@@ -302,7 +303,20 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   // Content checks first: a frame that lies about itself must not move the
   // link's sequence or liveness.
   const bool jpeg = f.encoding() == v1::PIXEL_ENCODING_JPEG;
-  if (!jpeg) {
+  if (jpeg) {
+    // The JPEG's own headers, before any of it is decoded: its size must be
+    // the frame header's (then the camera-size check below holds for it
+    // before decoding), and its kind one that decodes in one pass.
+    auto size = jpeg_.inspect(f.data());
+    if (!size.ok() || size->width != static_cast<int>(f.width()) || size->height != static_cast<int>(f.height())) {
+      const std::string why = !size.ok() ? "JPEG refused before decoding: " + size.error().message
+                                         : "JPEG size disagrees with the frame header";
+      trackerLink_.reject(why);
+      ++counters_.framesRejected;
+      inputSecurityEvent("malformed_message", trackerLink_, why, now);
+      return;
+    }
+  } else {
     const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
     if (f.encoding() != v1::PIXEL_ENCODING_GRAY8 || f.width() == 0 || f.height() == 0 || f.stride() < f.width() ||
         f.data().size() != need) {
@@ -328,6 +342,36 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   if (lastFrameHost_ >= 0 && t < lastFrameHost_ && lastFrameHost_ - t < kMaxClockStepNs) t = lastFrameHost_;
   // Rolling shutter: the time of the rows where the marker is expected.
   t = markerRowTime(t, {f.row_time_ns(), f.capture_row(), static_cast<int>(f.height())}, lastMarkerRow_);
+  const auto& intr = pipeline_->options().intrinsics;
+  // The camera's size, from the header (checked against the content above),
+  // before a JPEG is decoded: a frame of another size costs no decoding.
+  const int width = static_cast<int>(f.width()), height = static_cast<int>(f.height());
+  if (width != intr.width || height != intr.height) {
+    const std::string size = std::to_string(width) + "x" + std::to_string(height);
+    if (workflow_->tracking()) {
+      // A new pipeline would start from a reset filter in the middle of
+      // tracking, and another sensor mode is another camera: refused.
+      const std::string why = "frame size " + size + " changed during tracking (tracking at " +
+                              std::to_string(intr.width) + "x" + std::to_string(intr.height) + ")";
+      trackerLink_.reject(why);
+      ++counters_.framesRejected;
+      ++counters_.framesSizeRefused;
+      if (size != lastRefusedSize_) {
+        PAONAV_LOG(kError, "camera") << "frame refused: " << why;
+      }
+      lastRefusedSize_ = size;
+      return;
+    }
+    if (auto st = rebuildPipeline(width, height); !st.ok()) {
+      trackerLink_.reject("frame size " + size + " refused: " + st.error().message);
+      ++counters_.framesRejected;
+      if (size != lastRefusedSize_) {
+        PAONAV_LOG(kError, "camera") << "frame refused: " << st.error().message;
+      }
+      lastRefusedSize_ = size;
+      return;
+    }
+  }
   const auto wallStart = std::chrono::steady_clock::now();
   host::FrameInput in;
   in.t = t;
@@ -347,33 +391,6 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   } else {
     in.image = {reinterpret_cast<const uint8_t*>(f.data().data()), static_cast<int>(f.width()),
                 static_cast<int>(f.height()), static_cast<int>(f.stride())};
-  }
-  const auto& intr = pipeline_->options().intrinsics;
-  if (in.image.width != intr.width || in.image.height != intr.height) {
-    const std::string size = std::to_string(in.image.width) + "x" + std::to_string(in.image.height);
-    if (workflow_->tracking()) {
-      // A new pipeline would start from a reset filter in the middle of
-      // tracking, and another sensor mode is another camera: refused.
-      const std::string why = "frame size " + size + " changed during tracking (tracking at " +
-                              std::to_string(intr.width) + "x" + std::to_string(intr.height) + ")";
-      trackerLink_.reject(why);
-      ++counters_.framesRejected;
-      ++counters_.framesSizeRefused;
-      if (size != lastRefusedSize_) {
-        PAONAV_LOG(kError, "camera") << "frame refused: " << why;
-      }
-      lastRefusedSize_ = size;
-      return;
-    }
-    if (auto st = rebuildPipeline(in.image.width, in.image.height); !st.ok()) {
-      trackerLink_.reject("frame size " + size + " refused: " + st.error().message);
-      ++counters_.framesRejected;
-      if (size != lastRefusedSize_) {
-        PAONAV_LOG(kError, "camera") << "frame refused: " << st.error().message;
-      }
-      lastRefusedSize_ = size;
-      return;
-    }
   }
   auto r = workflow_->onFrame(in);
   if (!r.ok()) {

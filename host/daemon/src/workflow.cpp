@@ -21,6 +21,7 @@ void Workflow::replacePipeline(host::Pipeline* pipeline) {
 
 Status Workflow::onImu(const host::ImuMeasurement& m) {
   PAONAV_TRY(pipeline_->addImu(m));
+  if (tracking_) t0Age_.observe(m.t, store_.unixNow());
   imu_.push_back(m);
   const TimeNs keep = secToNs(options_.imuHistoryS);
   while (!imu_.empty() && imu_.front().t < m.t - keep) imu_.pop_front();
@@ -283,6 +284,8 @@ v1::CommandReply Workflow::track(const v1::TrackCommand& c, bool force) {
   reference_ = *ref;
   referenceAngles_ = orientationFromAxis(plan.side, ref->nativeAxisP()).valueOr({});
   t0HostNs_ = t0;
+  t0Age_.start(rec.created_unix_s());
+  t0Age_.observe(t0, store_.unixNow());
   trackingResumed_ = false;
   std::ostringstream m;
   m.precision(4);
@@ -361,6 +364,9 @@ v1::NavState Workflow::navState(TimeNs t, const InputCondition& input) const {
         << est.consistencyBound << ")";
     else if (est.gatedRun > 0)
       m << est.gatedRun << " marker fixes in a row rejected by the innovation gate";
+    else if (est.alignmentDrifting)
+      m << "the IMU-to-camera alignment moved " << est.alignmentDriftDeg << " deg in " << est.alignmentDriftS
+        << " s, more than the IMU's heading drift can (a drifting IMU or a frozen camera)";
     else
       m << "the fusion re-initialised after repeated innovation rejections; waiting for a consistent window";
     reason = m.str();
@@ -379,7 +385,7 @@ v1::NavState Workflow::navState(TimeNs t, const InputCondition& input) const {
   // The age limit that refuses an old t0 at start holds while running too: a
   // daemon left tracking overnight must not show yesterday's t0 as live.
   if (trusted && tracking_ && store_.options().t0MaxAgeS > 0) {
-    const int64_t age = store_.unixNow() - tracking_->created_unix_s();
+    const int64_t age = t0Age_.ageS(t, store_.unixNow());
     if (age > store_.options().t0MaxAgeS) {
       reason = "t0 taken " + std::to_string(age / 60) + " min ago, older than " +
                std::to_string(store_.options().t0MaxAgeS / 60) + " min: reset and take a new t0";

@@ -61,6 +61,7 @@ std::vector<Workflow::RestoreNote> Workflow::restore() {
       refused(path + ": invalid, ignored (" + ref.error().message + ")");
     } else {
       tracking_ = r;
+      t0Age_.start(r.created_unix_s());
       reference_ = *ref;
       referenceAngles_ = orientationFromAxis(ref->plan().side, ref->nativeAxisP()).valueOr({});
       trackingResumed_ = true;

@@ -84,8 +84,10 @@ struct DaemonConfig {
   double maxImuAgeMs = 500.0;
   int maxSequenceJump = 1000;      // larger forward jumps within a session are refused
   int rejectRun = 25;              // data samples refused in a row: not live
-  // The IMU quaternion bit-identical this long while the gyro reports at
-  // least frozenMinRateDegS: the IMU's fusion is frozen, not live.
+  // Frozen IMU (imu_freeze_check.h), over a window of frozenTimeoutMs: the
+  // quaternion turned less than a tenth of what the gyro says (which turned
+  // at least frozenMinRateDegS on average), or the whole sample repeated bit
+  // for bit: the IMU is frozen, not live.
   double frozenTimeoutMs = 300.0;
   double frozenMinRateDegS = 3.0;
   // [calibration] (pair policy and solver limits, see host/calibration/)
@@ -111,7 +113,7 @@ struct DaemonConfig {
   bool planFromConfig = true;  // false: `track` must give side and native angles
   // [track]
   double trackMaxOpticalAgeS = 0.25;  // t0 needs an optical fix this recent
-  double trackMaxImuOnlyS = 60.0;     // IMU only for longer than this: not live (0: no limit)
+  double trackMaxImuOnlyS = 20.0;     // IMU only for longer than this: not live (0: no limit; why 20: workflow.h)
   // [nav]
   double navRateHz = 100.0;  // timer rate while the IMU is silent (IMU samples drive it otherwise)
   double healthPeriodS = 1.0;

@@ -29,6 +29,7 @@
 #include "paonav/daemon/config.h"
 #include "paonav/daemon/device_link.h"
 #include "paonav/daemon/igtl_server.h"
+#include "paonav/daemon/imu_freeze_check.h"
 #include "paonav/daemon/jpeg_decoder.h"
 #include "paonav/common/systemd_notify.h"
 #include "paonav/daemon/workflow.h"
@@ -156,12 +157,7 @@ class Daemon {
   std::string lastRefusedSize_;
   std::unique_ptr<IgtlServer> igtl_;  // [igtl] enabled: OpenIGTLink to 3D Slicer
   EventLimiter securityLimiter_;
-  // Frozen IMU: the last accepted quaternion, and since when it has not
-  // changed while the gyro reported motion (host ns, < 0: not frozen).
-  Quat lastImuQ_ = Quat::Identity();
-  bool haveImuQ_ = false;
-  TimeNs frozenSince_ = -1;
-  double frozenRateDegS_ = 0.0;
+  ImuFreezeCheck imuFreeze_;  // over the accepted IMU samples
   uint32_t imuEpoch_ = 0;      // last ImuSample.fusion_epoch reported (0: none yet)
   uint32_t imuEpochLast_ = 0;  // the last sample's, 0 included
 };

@@ -21,6 +21,7 @@
 #include "paonav/common/acetabular.h"
 #include "paonav/daemon/calibration_session.h"
 #include "paonav/daemon/state_store.h"
+#include "paonav/daemon/t0_age.h"
 #include "paonav/host/pipeline.h"
 #include "paonav/host/registration/app_registration.h"
 #include "paonav/host/tracking/tracking_reference.h"
@@ -39,9 +40,15 @@ struct WorkflowOptions {
   bool planFromConfig = true;
   double trackMaxOpticalAgeS = 0.25;
   // IMU-only dead reckoning drifts without bound (gyro bias, magnetometer-free
-  // fusion): after this long without an optical fix the output is not live
-  // ([track] max_imu_only_s; 0: no limit).
-  double maxImuOnlyS = 60.0;
+  // fusion) and nothing checks it while the marker is hidden: after this long
+  // without an optical fix the output is not live ([track] max_imu_only_s;
+  // 0: no limit). The default is what the fusion's consistency check leaves
+  // unseen: it flags a steady IMU drift above ~0.086 deg/s while the marker
+  // is seen (host/src/fusion/alignment_drift.h: 10 s window, 0.05 deg/sqrt(s)
+  // random walk, 0.1 deg alignment sigma, chi2(3, 0.999)), so a drift it
+  // missed reaches the 2 deg tolerance after 2 / 0.086 = 23 s; 20 s leaves
+  // 0.3 deg for the error the estimate already had when the marker was hidden.
+  double maxImuOnlyS = 20.0;
   double imuHistoryS = 12.0;  // IMU samples kept for the registration window
   std::string version = "0";
 };
@@ -141,6 +148,7 @@ class Workflow {
   AcetabularOrientation referenceAngles_;
   bool trackingResumed_ = false;
   int64_t t0HostNs_ = 0;
+  T0Age t0Age_;  // of tracking_, on the wall and the monotonic clock
   bool hasTarget_ = false;
   AnglePair target_;
   std::string epochWait_;  // non-empty: an IMU epoch change waits for an optical fix
