@@ -1,169 +1,214 @@
-// Detection cost per frame at 640x480, 1280x720 and 1920x1080 on the same
-// rendered frames (the built-in scenario's reorientation poses, sensor noise
-// and blur): our tracking (ROI) mode with the predicted corners a few pixels
-// off as the IMU would give them, our full-frame mode, and
-// cv::aruco::detectMarkers in its default and its ArUco3 mode.
-// Goals (issue 5): ROI >= 3x faster than ArUco3 and >= 20x faster than the
-// default at 1280x720; full-frame no slower than the default.
-
-#include <benchmark/benchmark.h>
+// detect/<detector>/<size>/<distance>: marker detection cost per frame on the
+// same rendered frames (detection_frames.h) for
+//   opencv_default  cv::aruco::detectMarkers with its default parameters;
+//   opencv_aruco3   its ArUco3 mode tuned for the marker's size (below);
+//   paonav_full     our full-frame search (global Otsu threshold);
+//   paonav_roi      our tracking mode: the predicted corners a few px off.
+// Before timing, each detector runs once on every frame and its result is
+// checked against the truth; the counters say how it did:
+//   found        fraction of frames with the marker's id detected
+//   ids_ok       fraction with exactly the marker's id and nothing else
+//   corner_mean_px / corner_max_px   corner error against the truth
+//   corner_radial_bias_px  mean signed error along centre->corner (outward
+//                positive): a bias, where the mean error is not noise
+//   within_0p1px fraction of frames with all four corners within 0.1 px
+//   opencv_threads  cv::getNumThreads() (OpenCV's pool; ours is one thread)
+//
+// ArUco3 tuning: the mode thresholds and finds contours in a copy of the
+// frame downscaled by 32 / (32 + maxDim * minMarkerLengthRatioOriginalImg)
+// (minSideLengthCanonicalImg = 32), so the larger the ratio the faster and
+// the likelier a small marker is lost. A user who knows the working distance
+// sets it for the marker's size; here it is tuned as well as it can be, per
+// frame set: the largest ratio, from 0.8 x the smallest marker side / maxDim
+// down, at which ArUco3 still finds the marker, with the right id and its
+// corners within 1 px, in every frame of the set (ratio 0: no downscaling).
+// The rest stays at OpenCV's defaults; ArUco3 forces sub-pixel corner
+// refinement itself. Goals (issue 17): ROI >= 3x this and >= 20x the
+// default, wall and CPU; full frame no slower than the default.
 
 #include <algorithm>
-#include <chrono>
-#include <cstdio>
-#include <map>
+#include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <opencv2/aruco.hpp>
+#include <opencv2/core.hpp>
 
-#include "paonav/common/scenario.h"
+#include "bench_support.h"
+#include "detection_frames.h"
 #include "paonav/host/detection/marker_detector.h"
-#include "paonav/tracker/sim/scene_renderer.h"
 
+namespace paonav::bench {
 namespace {
 
-using namespace paonav;
-using namespace paonav::host;
-
-struct FrameSet {
-  std::vector<cv::Mat> images;
-  std::vector<MarkerCornersPx> predicted;  // true corners shifted as an IMU prediction would be
+struct Detected {
+  std::vector<int> ids;
+  std::vector<host::MarkerCornersPx> corners;
 };
 
-const FrameSet& frames(int w, int h) {
-  static std::map<std::pair<int, int>, FrameSet> cache;
-  auto it = cache.find({w, h});
-  if (it != cache.end()) return it->second;
-  const Scenario sc = Scenario::builtIn();
-  auto renderer = tracker::sim::SceneRenderer::create(sc, w, h).value();
-  FrameSet set;
-  const auto holds = sc.phasesOfKind(PhaseKind::kReorientHold);
-  uint64_t k = 0;
-  for (const Phase* p : holds) {
-    if (sc.occludedFraction(p->mid()) > 0.0) continue;
-    const tracker::sim::RenderedFrame f = renderer.render(p->mid(), k++);
-    if (!f.cornersInImage) continue;
-    set.images.push_back(f.image);
-    MarkerCornersPx c;
-    const double shift = 0.004 * w;  // ~5 px at 1280: last position + IMU orientation
-    for (size_t i = 0; i < 4; ++i) c[i] = f.corners[i] + Eigen::Vector2d(shift, -0.6 * shift);
-    set.predicted.push_back(c);
+class Detector {
+ public:
+  virtual ~Detector() = default;
+  virtual void run(const DetectionFrame& f, Detected* out) = 0;
+};
+
+class OpenCvDetector final : public Detector {
+ public:
+  OpenCvDetector(const FrameSet& set, float minMarkerLengthRatio) : dict_(host::dictionaryByName(set.dictionary).value()) {
+    params_ = cv::aruco::DetectorParameters::create();
+    if (minMarkerLengthRatio >= 0.f) {
+      params_->useAruco3Detection = true;
+      params_->minMarkerLengthRatioOriginalImg = minMarkerLengthRatio;
+    }
   }
-  return cache.emplace(std::make_pair(w, h), std::move(set)).first->second;
+  void run(const DetectionFrame& f, Detected* out) override {
+    cv::aruco::detectMarkers(f.image, dict_, corners_, ids_, params_);
+    out->ids = ids_;
+    out->corners.resize(corners_.size());
+    for (size_t m = 0; m < corners_.size(); ++m)
+      for (size_t i = 0; i < 4; ++i) out->corners[m][i] = Eigen::Vector2d(corners_[m][i].x, corners_[m][i].y);
+  }
+
+ private:
+  cv::Ptr<cv::aruco::Dictionary> dict_;
+  cv::Ptr<cv::aruco::DetectorParameters> params_;
+  std::vector<std::vector<cv::Point2f>> corners_;
+  std::vector<int> ids_;
+};
+
+class PaonavDetector final : public Detector {
+ public:
+  PaonavDetector(const FrameSet& set, bool roi) : roi_(roi), det_(make(set)) {}
+  void run(const DetectionFrame& f, Detected* out) override {
+    out->ids.clear();
+    out->corners.clear();
+    auto r = roi_ ? det_.detect(f.image, f.predicted) : det_.detect(f.image, std::nullopt);
+    // The ROI benchmark counts a find only in ROI mode (not by its fallback).
+    if (!r.ok() || !r->found || (roi_ && r->mode != host::DetectionMode::kRoi)) return;
+    out->ids.push_back(det_.options().markerId);
+    out->corners.push_back(r->corners);
+  }
+
+ private:
+  static host::MarkerDetector make(const FrameSet& set) {
+    host::MarkerDetectorOptions o;
+    o.dictionary = set.dictionary;
+    o.markerId = set.markerId;
+    return host::MarkerDetector::create(o).value();
+  }
+  bool roi_;
+  host::MarkerDetector det_;
+};
+
+struct Check {
+  double found = 0, idsOk = 0, within = 0;  // fractions of the frames
+  double meanPx = -1, maxPx = -1, radialBiasPx = 0;
+};
+
+// Runs the detector once on every frame and compares with the truth.
+Check checkAgainstTruth(Detector& det, const FrameSet& set) {
+  Check k;
+  int found = 0, idsOk = 0, within = 0, corners = 0;
+  double sum = 0.0, worst = 0.0, radial = 0.0;
+  Detected d;
+  for (const DetectionFrame& f : set.frames) {
+    det.run(f, &d);
+    idsOk += d.ids.size() == 1 && d.ids[0] == set.markerId;
+    const auto it = std::find(d.ids.begin(), d.ids.end(), set.markerId);
+    if (it == d.ids.end()) continue;
+    ++found;
+    const host::MarkerCornersPx& c = d.corners[static_cast<size_t>(it - d.ids.begin())];
+    const Eigen::Vector2d centre = 0.25 * (f.truth[0] + f.truth[1] + f.truth[2] + f.truth[3]);
+    double frameWorst = 0.0;
+    for (size_t i = 0; i < 4; ++i) {
+      const double e = (c[i] - f.truth[i]).norm();
+      radial += (c[i] - f.truth[i]).dot((f.truth[i] - centre).normalized());
+      sum += e;
+      ++corners;
+      frameWorst = std::max(frameWorst, e);
+    }
+    worst = std::max(worst, frameWorst);
+    within += frameWorst <= 0.1;
+  }
+  const double n = static_cast<double>(std::max<size_t>(set.frames.size(), 1));
+  k.found = found / n;
+  k.idsOk = idsOk / n;
+  k.within = within / n;
+  if (corners) {
+    k.meanPx = sum / corners;
+    k.maxPx = worst;
+    k.radialBiasPx = radial / corners;
+  }
+  return k;
 }
 
-std::map<std::string, double> g_msPerFrame;  // "<mode> <w>x<h>" -> ms
-std::map<std::string, double> g_foundRate;
-
-void record(benchmark::State& state, const std::string& mode, double totalMs, int found, int tried) {
-  const std::string key = mode + " " + std::to_string(state.range(0)) + "x" + std::to_string(state.range(1));
-  g_msPerFrame[key] = totalMs / static_cast<double>(std::max(tried, 1));
-  g_foundRate[key] = static_cast<double>(found) / std::max(tried, 1);
-  state.counters["found"] = g_foundRate[key];
+// The largest ArUco3 ratio that still finds the marker everywhere (above).
+float tunedAruco3Ratio(const FrameSet& set) {
+  const double top = 0.8 * set.minSidePx / std::max(set.width, set.height);
+  for (const double scale : {1.0, 0.8, 0.65, 0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.05, 0.0}) {
+    const auto ratio = static_cast<float>(top * scale);
+    OpenCvDetector det(set, ratio);
+    const Check k = checkAgainstTruth(det, set);
+    if (k.found == 1.0 && k.idsOk == 1.0 && k.maxPx <= 1.0) return ratio;
+  }
+  return 0.f;
 }
 
-MarkerDetector ourDetector() {
-  MarkerDetectorOptions o;
-  const Scenario sc = Scenario::builtIn();
-  o.dictionary = sc.spec().marker.dictionary;
-  o.markerId = sc.spec().marker.id;
-  return MarkerDetector::create(o).value();
+std::unique_ptr<Detector> makeDetector(const std::string& kind, const FrameSet& set, float* ratio) {
+  if (kind == "opencv_default") return std::make_unique<OpenCvDetector>(set, -1.f);
+  if (kind == "opencv_aruco3") {
+    *ratio = tunedAruco3Ratio(set);
+    return std::make_unique<OpenCvDetector>(set, *ratio);
+  }
+  if (kind == "paonav_full") return std::make_unique<PaonavDetector>(set, false);
+  return std::make_unique<PaonavDetector>(set, true);
 }
 
-void BM_OursRoi(benchmark::State& state) {
-  const FrameSet& fs = frames(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
-  const MarkerDetector det = ourDetector();
+void setCounters(benchmark::State& state, const Check& k, const FrameSet& set) {
+  state.counters["found"] = k.found;
+  state.counters["ids_ok"] = k.idsOk;
+  state.counters["within_0p1px"] = k.within;
+  state.counters["corner_mean_px"] = k.meanPx;
+  state.counters["corner_max_px"] = k.maxPx;
+  state.counters["corner_radial_bias_px"] = k.radialBiasPx;
+  state.counters["marker_side_px"] = 0.5 * (set.minSidePx + set.maxSidePx);
+  state.counters["opencv_threads"] = cv::getNumThreads();
+}
+
+void runDetection(benchmark::State& state, const std::string& name, const std::string& kind, SizeCase size,
+                  double distanceM) {
+  const FrameSet& set = detectionFrames(size.width, size.height, distanceM);
+  if (set.frames.empty()) {
+    state.SkipWithError("no view of the marker lies inside the image");
+    return;
+  }
+  float ratio = -1.f;
+  std::unique_ptr<Detector> det = makeDetector(kind, set, &ratio);
+  setCounters(state, checkAgainstTruth(*det, set), set);
+  if (ratio >= 0.f) state.counters["minMarkerLengthRatio"] = ratio;
+  Detected d;
   size_t i = 0;
-  int found = 0, tried = 0;
-  double ms = 0.0;
+  LoopTimer timer(state, name);
   for (auto _ : state) {
-    const size_t k = i++ % fs.images.size();
-    const auto t = std::chrono::steady_clock::now();
-    auto r = det.detect(fs.images[k], fs.predicted[k]);
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-    found += r.ok() && r->found && r->mode == DetectionMode::kRoi;
-    ++tried;
+    det->run(set.frames[i++ % set.frames.size()], &d);
+    benchmark::DoNotOptimize(d.ids.data());
   }
-  record(state, "ours-roi", ms, found, tried);
+  timer.finish();
 }
 
-void BM_OursFull(benchmark::State& state) {
-  const FrameSet& fs = frames(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
-  const MarkerDetector det = ourDetector();
-  size_t i = 0;
-  int found = 0, tried = 0;
-  double ms = 0.0;
-  for (auto _ : state) {
-    const size_t k = i++ % fs.images.size();
-    const auto t = std::chrono::steady_clock::now();
-    auto r = det.detect(fs.images[k], std::nullopt);
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-    found += r.ok() && r->found;
-    ++tried;
-  }
-  record(state, "ours-full", ms, found, tried);
-}
-
-// tuned: ArUco3 as its authors intend it, with the marker-size prior that
-// lets it threshold a downscaled image (the marker is >= ~8 % of the frame
-// width here): minMarkerLengthRatioOriginalImg = 0.05.
-void arucoBench(benchmark::State& state, bool aruco3, const char* name, bool tuned = false) {
-  const FrameSet& fs = frames(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
-  const auto dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
-  cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
-  params->useAruco3Detection = aruco3;
-  if (tuned) params->minMarkerLengthRatioOriginalImg = 0.05f;
-  const int id = Scenario::builtIn().spec().marker.id;
-  size_t i = 0;
-  int found = 0, tried = 0;
-  double ms = 0.0;
-  std::vector<std::vector<cv::Point2f>> corners;
-  std::vector<int> ids;
-  for (auto _ : state) {
-    const size_t k = i++ % fs.images.size();
-    const auto t = std::chrono::steady_clock::now();
-    cv::aruco::detectMarkers(fs.images[k], dict, corners, ids, params);
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-    found += std::find(ids.begin(), ids.end(), id) != ids.end();
-    ++tried;
-  }
-  record(state, name, ms, found, tried);
-}
-void BM_ArucoDefault(benchmark::State& state) { arucoBench(state, false, "aruco-default"); }
-void BM_Aruco3(benchmark::State& state) { arucoBench(state, true, "aruco3"); }
-void BM_Aruco3Tuned(benchmark::State& state) { arucoBench(state, true, "aruco3-tuned", true); }
-
-// Process CPU time: cv::aruco runs parallel_for over the cores, ours is one thread.
-#define SIZES                                                                                  \
-  ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMillisecond) \
-      ->MeasureProcessCPUTime()->UseRealTime()
-BENCHMARK(BM_OursRoi) SIZES;
-BENCHMARK(BM_OursFull) SIZES;
-BENCHMARK(BM_ArucoDefault) SIZES;
-BENCHMARK(BM_Aruco3) SIZES;
-BENCHMARK(BM_Aruco3Tuned) SIZES;
+const bool registered = [] {
+  for (const char* kind : {"opencv_default", "opencv_aruco3", "paonav_full", "paonav_roi"})
+    for (const SizeCase& s : kSizes)
+      for (const double d : kDistancesM) {
+        const std::string name = std::string("detect/") + kind + "/" + sizeName(s.width, s.height) + "/" +
+                                 std::to_string(static_cast<int>(std::lround(d * 100))) + "cm";
+        benchmark::RegisterBenchmark(name.c_str(), [name, k = std::string(kind), s, d](benchmark::State& st) {
+          runDetection(st, name, k, s, d);
+        })->Unit(benchmark::kMillisecond)->UseRealTime();
+      }
+  return true;
+}();
 
 }  // namespace
-
-int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  std::printf("\nper-frame detection cost, ms (found rate)\n%-11s %16s %16s %16s %16s %16s   roi vs aruco3 / vs "
-              "default / vs aruco3-tuned, full vs default\n",
-              "size", "ours-roi", "ours-full", "aruco-default", "aruco3", "aruco3-tuned");
-  for (const char* size : {"640x480", "1280x720", "1920x1080"}) {
-    auto get = [&](const char* mode) { return g_msPerFrame[std::string(mode) + " " + size]; };
-    auto rate = [&](const char* mode) { return g_foundRate[std::string(mode) + " " + size]; };
-    const double roi = std::max(get("ours-roi"), 1e-9);
-    std::printf("%-11s %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f) %9.3f (%4.2f)   %5.1fx / %5.1fx / %5.1fx, "
-                "%5.2fx\n",
-                size, get("ours-roi"), rate("ours-roi"), get("ours-full"), rate("ours-full"), get("aruco-default"),
-                rate("aruco-default"), get("aruco3"), rate("aruco3"), get("aruco3-tuned"), rate("aruco3-tuned"),
-                get("aruco3") / roi, get("aruco-default") / roi, get("aruco3-tuned") / roi,
-                get("aruco-default") / std::max(get("ours-full"), 1e-9));
-  }
-  return 0;
-}
+}  // namespace paonav::bench

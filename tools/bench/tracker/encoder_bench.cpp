@@ -62,6 +62,7 @@ void BM_JpegEncode(benchmark::State& state) {
   state.counters["Mbit_s_at_60fps"] = static_cast<double>(out.size()) * 8 * 60 / 1e6;
 }
 BENCHMARK(BM_JpegEncode)
+    ->Name("encode/jpeg/1280x720")
     ->ArgsProduct({{50, 60, 65, 70, 75, 80, 85, 90, 95}})
     ->ArgNames({"quality"})
     ->Unit(benchmark::kMillisecond);
@@ -91,7 +92,7 @@ void BM_ScenarioStreamRate(benchmark::State& state) {
   state.counters["mean_Mbit_s_at_60fps"] = bytes / static_cast<double>(frames) * 8 * 60 / 1e6;
   state.counters["max_Mbit_s_at_60fps"] = maxBytes * 8 * 60 / 1e6;
 }
-BENCHMARK(BM_ScenarioStreamRate)->Arg(60)->Arg(65)->Arg(70)->Arg(75)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ScenarioStreamRate)->Name("encode/stream_rate/1280x720")->ArgName("quality")->Arg(60)->Arg(65)->Arg(70)->Arg(75)->Iterations(1)->Unit(benchmark::kMillisecond);
 #endif
 
 #if PAONAV_TRACKER_SIM
@@ -116,7 +117,7 @@ void BM_SimulatedTrackerFrame(benchmark::State& state) {
   }
   state.counters["fps_one_core"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SimulatedTrackerFrame)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
+BENCHMARK(BM_SimulatedTrackerFrame)->Name("tracker/sim_frame/1280x720")->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
 #endif
 
 void BM_RawPack(benchmark::State& state) {
@@ -129,6 +130,6 @@ void BM_RawPack(benchmark::State& state) {
   }
   state.counters["Mbit_s_at_60fps"] = static_cast<double>(out.size()) * 8 * 60 / 1e6;
 }
-BENCHMARK(BM_RawPack)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RawPack)->Name("encode/raw/1280x720")->Unit(benchmark::kMillisecond);
 
 }  // namespace

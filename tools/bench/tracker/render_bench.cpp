@@ -27,7 +27,7 @@ void BM_RenderScenarioFrame(benchmark::State& state) {
   }
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_RenderScenarioFrame)->Args({1280, 720})->Args({640, 480})->Args({1920, 1080})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderScenarioFrame)->Name("render/scenario")->ArgNames({"w", "h"})->Args({1280, 720})->Args({640, 480})->Args({1920, 1080})->Unit(benchmark::kMillisecond);
 
 void BM_RenderCloseMarker(benchmark::State& state) {
   // Worst case for the per-frame work: the marker close and large in the image.
@@ -45,6 +45,6 @@ void BM_RenderCloseMarker(benchmark::State& state) {
     benchmark::DoNotOptimize(f.image.data);
   }
 }
-BENCHMARK(BM_RenderCloseMarker)->Arg(0)->Arg(40)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderCloseMarker)->Name("render/close_marker/1280x720")->ArgName("occluded_pct")->Arg(0)->Arg(40)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -14,7 +14,7 @@ enum class Encoding { kRaw, kJpeg };
 Result<Encoding> parseEncoding(const std::string& text);  // "raw" | "jpeg"
 const char* encodingName(Encoding e);
 
-// Default JPEG quality, chosen with paonav-bench-tracker: over the default
+// Default JPEG quality, chosen with paonav-bench (encode/jpeg): over the default
 // scenario at 1280x720 with nominal sensor noise a frame is 47 kB on average
 // (22.5 Mbit/s at 60 fps, 23.7 at the largest frame) and encodes in ~1.6 ms
 // of CPU; 70 already crosses 25 Mbit/s. Noise, not the marker, drives the
