@@ -60,18 +60,6 @@ SpanError spanError(const LoopbackSystem& sys, const std::vector<NavSample>& nav
   return e;
 }
 
-std::string scenarioToml(const ShortWorkflow& w) {
-  std::ostringstream os;
-  os << "name = \"" << w.name << "\"\nseed = " << w.seed << "\n"
-     << "[motion]\nidle_s = 2.0\ncalibration_poses = " << w.calibrationPoses
-     << "\ncalibration_move_s = 0.8\ncalibration_hold_s = 1.5\ntransfer_s = 1.5\nregistration_s = 3.0\n"
-     << "attach_s = 3.0\nreorientations = " << w.reorientations << "\nreorient_move_s = 1.0\nreorient_hold_s = "
-     << w.reorientHoldS << "\nend_s = 1.0\n"
-     << w.motionExtra << "\n"
-     << w.tables << "\n";
-  return os.str();
-}
-
 void report(const std::string& test, const std::string& figures) {
   std::printf("hil %s: %s\n", test.c_str(), figures.c_str());
   std::fflush(stdout);

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "loopback_system.h"
+#include "paonav/testing/loopback_system.h"
 
 namespace paonav::hil {
 
@@ -37,20 +37,6 @@ bool trackingLive(const v1::NavState& n);
 
 // Scenario time of a nav state, seconds.
 double scenarioSeconds(const LoopbackSystem& sys, const NavSample& s);
-
-// The hil scenarios: the whole workflow shortened in time (not in its
-// checks). `motionExtra` adds lines to [motion]; `tables` adds whole tables
-// ([imu], [camera], [[occlusion]], [[fault]]) after it.
-struct ShortWorkflow {
-  std::string name;
-  int seed = 1;
-  int calibrationPoses = 8;
-  int reorientations = 8;
-  double reorientHoldS = 2.0;
-  std::string motionExtra;
-  std::string tables;
-};
-std::string scenarioToml(const ShortWorkflow& w);
 
 // Prints one line "hil <test>: <figures>" for the reader of the log.
 void report(const std::string& test, const std::string& figures);

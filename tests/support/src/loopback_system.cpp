@@ -1,4 +1,4 @@
-#include "loopback_system.h"
+#include "paonav/testing/loopback_system.h"
 
 #include <csignal>
 #include <cstdlib>
@@ -100,7 +100,7 @@ Status LoopbackSystem::makeKeys() {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Error(ErrorCode::kIo, "cannot create " + dir + ": " + ec.message());
-  for (const char* id : {"paonavd", "tracker", "marker", "hil-command", "hil-watch"})
+  for (const char* id : {"paonavd", "tracker", "marker", "hil-command", "hil-watch", "web"})
     PAONAV_TRY(writeKeyPair(dir, id));
   auto add = [&](const char* list, const char* id, KeyRole role) -> Status {
     PAONAV_ASSIGN_OR_RETURN(AllowedKey k, readPublicKeyFile(dir + "/" + id + ".pub"));
@@ -109,7 +109,9 @@ Status LoopbackSystem::makeKeys() {
   };
   PAONAV_TRY(add("clients.toml", "hil-command", KeyRole::kCommand));
   PAONAV_TRY(add("clients.toml", "hil-watch", KeyRole::kWatch));
+  PAONAV_TRY(add("clients.toml", "web", KeyRole::kCommand));
   PAONAV_TRY(add("devices.toml", "paonavd", KeyRole::kHost));
+  PAONAV_TRY(add("devices.toml", "web", KeyRole::kHost));  // the display shows the camera
   return okStatus();
 }
 
@@ -294,11 +296,18 @@ Result<LoopbackSystem::WorkflowReplies> LoopbackSystem::runWorkflowToTracking() 
 void LoopbackSystem::navLoop() {
   auto options = clientOptions("hil-watch");
   if (!options) return;
-  auto sub = Subscriber::connect({loopbackEndpoint(navPort_)}, {"nav"}, *options);
+  auto sub = Subscriber::connect({loopbackEndpoint(navPort_)}, {"nav", "health"}, *options);
   if (!sub) return;
   while (!stop_) {
     auto m = sub->receive(50);
     if (!m.ok() || !*m) continue;
+    if ((*m)->topic == "health") {
+      v1::DeviceHealth h;
+      if (!h.ParseFromString((*m)->payload)) continue;
+      std::lock_guard lock(navMutex_);
+      health_ = std::move(h);
+      continue;
+    }
     NavSample s;
     s.received = clk().now();
     if (!s.nav.ParseFromString((*m)->payload)) continue;
@@ -325,15 +334,64 @@ void LoopbackSystem::clearNav() {
   nav_.clear();
 }
 
+std::optional<v1::DeviceHealth> LoopbackSystem::daemonHealth() const {
+  std::lock_guard lock(navMutex_);
+  return health_;
+}
+
+Status LoopbackSystem::startWeb() {
+  if (web_) return Error(ErrorCode::kPrecondition, "paonav-web is already running");
+  webPort_ = testing::freeTcpPort();
+  if (webPort_ <= 0) return Error(ErrorCode::kUnavailable, "no free TCP port for paonav-web");
+  std::vector<std::string> argv{builtProgram("tools/web/paonav-web"),
+                                "--listen", "127.0.0.1:" + std::to_string(webPort_),
+                                "--nav", loopbackEndpoint(navPort_),
+                                "--command", loopbackEndpoint(commandPort_),
+                                "--frames", loopbackEndpoint(trackerPort_)};
+  if (options_.curve) {
+    const std::string k = keyDir() + "/";
+    argv.insert(argv.end(), {"--secret-key", k + "web.key", "--paonavd-key", k + "paonavd.pub", "--tracker-key",
+                             k + "tracker.pub"});
+  } else {
+    argv.push_back("--plaintext");
+  }
+  PAONAV_ASSIGN_OR_RETURN(auto p, ChildProcess::start(argv, dir_ + "/web.log"));
+  web_.emplace(std::move(p));
+  // It prints one line with the page's address once it serves.
+  const TimeNs deadline = clk().now() + 10 * kNsPerSec;
+  while (web_->log().find("page at") == std::string::npos) {
+    if (!web_->running() || clk().now() > deadline)
+      return Error(ErrorCode::kUnavailable, "paonav-web did not start: " + web_->log());
+    clk().sleepUntil(clk().now() + 20 * kNsPerMs);
+  }
+  return okStatus();
+}
+
+std::string LoopbackSystem::webUrl() const {
+  return web_ ? "http://127.0.0.1:" + std::to_string(webPort_) : std::string();
+}
+
 std::string LoopbackSystem::logs() const {
   std::string out;
-  for (const auto* p : {&tracker_, &marker_, &daemon_})
+  for (const auto* p : {&tracker_, &marker_, &daemon_, &web_})
     if (*p) {
       std::string l = (*p)->log();
       if (l.size() > 4000) l = "..." + l.substr(l.size() - 4000);
       out += "---- " + (*p)->logPath() + "\n" + l;
     }
   return out;
+}
+
+std::string scenarioToml(const ShortWorkflow& w) {
+  std::ostringstream os;
+  os << "name = \"" << w.name << "\"\nseed = " << w.seed << "\n"
+     << "[motion]\nidle_s = 2.0\ncalibration_poses = " << w.calibrationPoses
+     << "\ncalibration_move_s = 0.8\ncalibration_hold_s = 1.5\ntransfer_s = 1.5\nregistration_s = 3.0\n"
+     << "attach_s = 3.0\nreorientations = " << w.reorientations << "\nreorient_move_s = 1.0\nreorient_hold_s = "
+     << w.reorientHoldS << "\nend_s = 1.0\n"
+     << w.motionExtra << "\n"
+     << w.tables << "\n";
+  return os.str();
 }
 
 AcetabularOrientation truthAt(const LoopbackSystem& sys, const v1::NavState& nav) {

@@ -8,7 +8,9 @@
 // Every link is CURVE-encrypted with keys generated at start (the secure path
 // is the tested path): paonavd pins both devices' keys, the devices admit only
 // paonavd's key, and the test talks to paonavd as "hil-command" (role command);
-// "hil-watch" (role watch) is on the allow-list too.
+// "hil-watch" (role watch) is on the allow-list too, and "web" (role command
+// on paonavd, host on the tracker) for paonav-web.
+// The programs are the ones built in this build tree (testing::builtProgram).
 
 #include <atomic>
 #include <memory>
@@ -22,6 +24,7 @@
 #include "paonav/common/transport.h"
 #include "paonav/testing/child_process.h"
 #include "paonav/v1/command.pb.h"
+#include "paonav/v1/health.pb.h"
 #include "paonav/v1/nav.pb.h"
 
 namespace paonav::hil {
@@ -78,6 +81,16 @@ class LoopbackSystem {
   std::vector<NavSample> nav() const;
   std::vector<NavSample> navBetween(TimeNs fromMonotonic, TimeNs toMonotonic) const;
   void clearNav();
+  // paonavd's newest health report (its counters), if one arrived.
+  std::optional<v1::DeviceHealth> daemonHealth() const;
+
+  // paonav-web, the theatre display, on a free HTTP port: nav and commands
+  // from paonavd, camera frames from the tracker, with the "web" key.
+  // Stopped with the system. Fails if it does not print its page address.
+  Status startWeb();
+  std::string webUrl() const;   // "http://127.0.0.1:PORT" once started
+  int webPort() const { return webPort_; }
+  testing::ChildProcess* web() { return web_ ? &*web_ : nullptr; }
 
   // The programs. kill -9 with kill(); start again with restart*().
   testing::ChildProcess& tracker() { return *tracker_; }
@@ -121,7 +134,8 @@ class LoopbackSystem {
   TimeNs epoch_ = 0;
   int trackerPort_ = 0, trackerControlPort_ = 0, markerPort_ = 0, markerControlPort_ = 0;
   int navPort_ = 0, commandPort_ = 0;
-  std::optional<testing::ChildProcess> tracker_, marker_, daemon_;
+  int webPort_ = 0;
+  std::optional<testing::ChildProcess> tracker_, marker_, daemon_, web_;
   std::optional<Requester> requester_;
   uint64_t requestId_ = 1;
   WorkflowReplies workflow_;
@@ -130,7 +144,22 @@ class LoopbackSystem {
   std::thread navThread_;
   mutable std::mutex navMutex_;
   std::vector<NavSample> nav_;
+  std::optional<v1::DeviceHealth> health_;
 };
+
+// The loopback scenarios: the whole workflow shortened in time (not in its
+// checks). `motionExtra` adds lines to [motion]; `tables` adds whole tables
+// ([imu], [camera], [[occlusion]], [[fault]]) after it.
+struct ShortWorkflow {
+  std::string name;
+  int seed = 1;
+  int calibrationPoses = 8;
+  int reorientations = 8;
+  double reorientHoldS = 2.0;
+  std::string motionExtra;
+  std::string tables;
+};
+std::string scenarioToml(const ShortWorkflow& w);
 
 // Angle error helpers against the scenario's ground truth at the nav state's
 // capture time (host clock = device clock on one machine).
