@@ -6,7 +6,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d aruco)
 add_library(paonav_host STATIC
   src/pipeline.cpp
   src/time/imu_buffer.cpp src/time/clock_offset.cpp
-  src/detection/marker_detector.cpp
+  src/detection/marker_detector.cpp src/detection/edge_refine.cpp
   src/pose/planar_pose.cpp
   src/fusion/orientation_filter.cpp src/fusion/mekf_filter.cpp src/fusion/paper_filter.cpp
   src/fusion/simple_filters.cpp

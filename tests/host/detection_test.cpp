@@ -122,6 +122,53 @@ TEST(MarkerDetector, AMarkerCutByTheRoiIsNotReportedWithCornersOnTheCut) {
   }
 }
 
+TEST(MarkerDetector, ALargeMarkerSearchedDecimatedGetsTheSameSubPixelCorners) {
+  // Close to the camera the marker is ~290 px: the ROI is thresholded at a
+  // quarter of the resolution, the corners refined on the full image.
+  const CameraIntrinsics k;
+  for (const double tilt : {0.0, 30.0}) {
+    const auto frame = renderMarker(k, facingPose(0.12, tilt, 20.0, 0.01, 0.0));
+    ASSERT_TRUE(frame.visible);
+    MarkerCornersPx predicted = frame.corners;
+    for (auto& c : predicted) c += Eigen::Vector2d(5.0, -3.0);
+    MarkerDetectorOptions fullRes;
+    fullRes.roiDecimatedSidePx = 0.0;  // never decimate
+    auto decimated = makeDetector().detect(frame.gray, predicted);
+    auto reference = MarkerDetector::create(fullRes).value().detect(frame.gray, predicted);
+    ASSERT_TRUE(decimated.ok() && reference.ok());
+    ASSERT_TRUE(decimated->found && reference->found) << "tilt " << tilt;
+    EXPECT_EQ(decimated->mode, DetectionMode::kRoi);
+    EXPECT_EQ(reference->mode, DetectionMode::kRoi);
+    EXPECT_LT(cornerError(decimated->corners, reference->corners).max, 0.05) << "tilt " << tilt;
+    EXPECT_LT(cornerError(decimated->corners, frame.corners).rms, 0.35) << "tilt " << tilt;
+  }
+}
+
+TEST(MarkerDetector, TheRoiSearchTakesOnlyQuadsNearThePredictedSize) {
+  // A prediction 2.5 times too large covers the marker, but nothing of that
+  // size is in the ROI: the full frame is searched (and finds the marker).
+  // Without the size gate the same ROI search accepts it.
+  const CameraIntrinsics k;
+  const auto frame = renderMarker(k, facingPose(0.2, 10.0, 0.0, 0.01, 0.0));
+  ASSERT_TRUE(frame.visible);
+  const Eigen::Vector2d centre = 0.25 * (frame.corners[0] + frame.corners[1] + frame.corners[2] + frame.corners[3]);
+  MarkerCornersPx tooLarge = frame.corners;
+  for (auto& c : tooLarge) c = centre + 2.5 * (c - centre);
+  auto gated = makeDetector().detect(frame.gray, tooLarge);
+  ASSERT_TRUE(gated.ok());
+  ASSERT_TRUE(gated->found);
+  EXPECT_TRUE(gated->roiTried);
+  EXPECT_EQ(gated->mode, DetectionMode::kFull);
+  MarkerDetectorOptions anySize;
+  anySize.roiSideRatio = 1e6;
+  anySize.roiDecimatedSidePx = 0.0;  // the same resolution as a right-sized prediction would use
+  auto ungated = MarkerDetector::create(anySize).value().detect(frame.gray, tooLarge);
+  ASSERT_TRUE(ungated.ok());
+  ASSERT_TRUE(ungated->found);
+  EXPECT_EQ(ungated->mode, DetectionMode::kRoi);
+  EXPECT_LT(cornerError(gated->corners, ungated->corners).max, 0.05);
+}
+
 TEST(MarkerDetector, ReportsNothingOnAnEmptySceneAndWhenHalfOccluded) {
   const CameraIntrinsics k;
   RenderOptions ro;
@@ -155,6 +202,11 @@ TEST(MarkerDetector, RejectsUnknownDictionariesIdsAndImages) {
   o.dictionary = "DICT_4X4_50";
   o.markerId = 50;
   EXPECT_EQ(MarkerDetector::create(o).error().code, ErrorCode::kInvalidArgument);
+  o.markerId = 7;
+  o.roiSideRatio = 1.0;
+  const auto ratio = MarkerDetector::create(o);
+  ASSERT_FALSE(ratio.ok());
+  EXPECT_NE(ratio.error().message.find("roiSideRatio"), std::string::npos) << ratio.error().message;
   const MarkerDetector det = makeDetector();
   EXPECT_FALSE(det.detect(cv::Mat(), std::nullopt).ok());
   EXPECT_FALSE(det.detect(cv::Mat(10, 10, CV_8UC3), std::nullopt).ok());

@@ -1,6 +1,7 @@
 #include "paonav/host/detection/marker_detector.h"
 
 #include "paonav/common/aruco_dictionary.h"
+#include "edge_refine.h"
 
 #include <algorithm>
 #include <cmath>
@@ -51,6 +52,8 @@ Result<MarkerDetector> MarkerDetector::create(const MarkerDetectorOptions& o) {
     return Error(ErrorCode::kInvalidArgument, "marker id " + std::to_string(o.markerId) + " is not in " +
                                                   o.dictionary + " (0.." + std::to_string(dict->bytesList.rows - 1) + ")");
   if (!(o.roiMarginPx >= 0.0)) return Error(ErrorCode::kInvalidArgument, "ROI margin must be >= 0 px");
+  if (!(o.roiSideRatio > 1.0))
+    return Error(ErrorCode::kInvalidArgument, "roiSideRatio must be > 1 (got " + std::to_string(o.roiSideRatio) + ")");
   return MarkerDetector(o, dict);
 }
 
@@ -90,11 +93,13 @@ bool MarkerDetector::decode(const cv::Mat& gray, std::array<cv::Point2f, 4>& qua
   return true;
 }
 
-bool MarkerDetector::search(const cv::Mat& gray, const cv::Mat& binary, cv::Point offset, MarkerCornersPx* out,
-                            int* candidates, const std::optional<MarkerCornersPx>& near) const {
+bool MarkerDetector::search(const cv::Mat& gray, const cv::Mat& binary, const SearchWindow& window,
+                            MarkerCornersPx* out, int* candidates, const std::optional<MarkerCornersPx>& near) const {
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(binary, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
-  const double minPerimeter = 4.0 * options_.minSidePx;
+  const double scale = window.scale;
+  const double minSide = options_.minSidePx / scale;  // in binary-image px
+  const double minPerimeter = 4.0 * minSide;
   double bestScore = -std::numeric_limits<double>::infinity();
   bool found = false;
   std::vector<cv::Point> poly;
@@ -102,14 +107,18 @@ bool MarkerDetector::search(const cv::Mat& gray, const cv::Mat& binary, cv::Poin
   // marker straddling it thresholds as a quad whose side runs along the cut:
   // it can still decode, with corners on the window's edge. Such a contour is
   // not the marker's outline and is never used (the full frame is searched).
+  const cv::Point offset = window.offset;
   const int cutLeft = offset.x > 0 ? 1 : -1, cutTop = offset.y > 0 ? 1 : -1;
-  const int cutRight = offset.x + binary.cols < gray.cols ? binary.cols - 2 : binary.cols;
-  const int cutBottom = offset.y + binary.rows < gray.rows ? binary.rows - 2 : binary.rows;
+  const int cutRight = offset.x + binary.cols * window.scale < gray.cols ? binary.cols - 2 : binary.cols;
+  const int cutBottom = offset.y + binary.rows * window.scale < gray.rows ? binary.rows - 2 : binary.rows;
   const auto touchesCut = [&](const std::vector<cv::Point>& c) {
     for (const cv::Point& p : c)
       if (p.x <= cutLeft || p.y <= cutTop || p.x >= cutRight || p.y >= cutBottom) return true;
     return false;
   };
+  // A decimated pixel's centre in the full image.
+  const cv::Point2f centre(static_cast<float>(offset.x + 0.5 * (scale - 1)),
+                           static_cast<float>(offset.y + 0.5 * (scale - 1)));
   for (const auto& c : contours) {
     if (static_cast<double>(c.size()) < minPerimeter) continue;
     if (touchesCut(c)) continue;
@@ -120,10 +129,17 @@ bool MarkerDetector::search(const cv::Mat& gray, const cv::Mat& binary, cv::Poin
       const cv::Point d = poly[i] - poly[(i + 1) % 4];
       minSide2 = std::min(minSide2, static_cast<double>(d.dot(d)));
     }
-    if (minSide2 < options_.minSidePx * options_.minSidePx) continue;
+    if (minSide2 < minSide * minSide) continue;
+    if (window.expectedSidePx > 0.0) {
+      // The inner cells of the code are quads too; with a predicted size
+      // they need not be decoded.
+      const double side = 0.25 * scale * cv::arcLength(poly, true);
+      if (side * options_.roiSideRatio < window.expectedSidePx || side > options_.roiSideRatio * window.expectedSidePx)
+        continue;
+    }
     ++*candidates;
     std::array<cv::Point2f, 4> quad;
-    for (size_t i = 0; i < 4; ++i) quad[i] = cv::Point2f(poly[i] + offset);
+    for (size_t i = 0; i < 4; ++i) quad[i] = cv::Point2f(poly[i]) * static_cast<float>(scale) + centre;
     // Clockwise in the image (y down), as aruco orders candidates.
     const cv::Point2f v1 = quad[1] - quad[0], v2 = quad[2] - quad[0];
     if (v1.x * v2.y - v1.y * v2.x < 0) std::swap(quad[1], quad[3]);
@@ -156,6 +172,50 @@ void MarkerDetector::refine(const cv::Mat& gray, MarkerCornersPx* corners) const
   cv::cornerSubPix(gray, pts, cv::Size(win, win), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
   for (size_t i = 0; i < 4; ++i) (*corners)[i] = Eigen::Vector2d(pts[i].x, pts[i].y);
+  // cornerSubPix is the start; the edges remove its inward bias (edge_refine.h).
+  (void)refineCornersFromEdges(gray, dictionary_->markerSize, corners);
+}
+
+bool MarkerDetector::searchRoi(const cv::Mat& gray, const MarkerCornersPx& predicted, double side,
+                               MarkerDetection* r) const {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (const auto& c : predicted) {
+    x0 = std::min(x0, c.x());
+    y0 = std::min(y0, c.y());
+    x1 = std::max(x1, c.x());
+    y1 = std::max(y1, c.y());
+  }
+  const double m = options_.roiMarginPx;
+  const cv::Rect want(cv::Point(static_cast<int>(std::floor(std::max(-1e6, x0 - m))),
+                                static_cast<int>(std::floor(std::max(-1e6, y0 - m)))),
+                      cv::Point(static_cast<int>(std::ceil(std::min(1e6, x1 + m))),
+                                static_cast<int>(std::ceil(std::min(1e6, y1 + m)))));
+  r->roi = want & cv::Rect(0, 0, gray.cols, gray.rows);
+  r->roiTried = true;
+  if (r->roi.width <= 2 * options_.minSidePx || r->roi.height <= 2 * options_.minSidePx) return false;
+  SearchWindow window;
+  window.offset = r->roi.tl();
+  window.expectedSidePx = side;
+  if (options_.roiDecimatedSidePx > 0.0)
+    window.scale = std::max(1, static_cast<int>(side / options_.roiDecimatedSidePx));
+  cv::Mat sub = gray(r->roi);
+  if (window.scale > 1) {
+    // Whole decimated pixels only, so that each covers scale x scale full ones.
+    sub = sub(cv::Rect(0, 0, sub.cols / window.scale * window.scale, sub.rows / window.scale * window.scale));
+    cv::Mat small;
+    cv::resize(sub, small, cv::Size(sub.cols / window.scale, sub.rows / window.scale), 0, 0, cv::INTER_AREA);
+    sub = small;
+  }
+  // The block must be wider than a black run of the code (up to a few
+  // cells) or thick black areas threshold as holes.
+  const int block = std::min(oddAtLeast3(side / window.scale / 2.0), (std::min(sub.cols, sub.rows) - 1) | 1);
+  cv::Mat bin;
+  cv::adaptiveThreshold(sub, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, std::max(block, 3),
+                        options_.adaptiveC);
+  if (!search(gray, bin, window, &r->corners, &r->candidates, predicted)) return false;
+  r->found = true;
+  r->mode = DetectionMode::kRoi;
+  return true;
 }
 
 Result<MarkerDetection> MarkerDetector::detect(const cv::Mat& gray,
@@ -163,41 +223,13 @@ Result<MarkerDetection> MarkerDetector::detect(const cv::Mat& gray,
   if (gray.empty() || gray.type() != CV_8UC1)
     return Error(ErrorCode::kInvalidArgument, "marker detection needs a non-empty 8-bit grayscale image");
   MarkerDetection r;
-  const cv::Rect image(0, 0, gray.cols, gray.rows);
   if (predicted) {
     bool finite = true;
-    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-    for (const auto& c : *predicted) {
-      finite = finite && c.allFinite();
-      x0 = std::min(x0, c.x());
-      y0 = std::min(y0, c.y());
-      x1 = std::max(x1, c.x());
-      y1 = std::max(y1, c.y());
-    }
+    for (const auto& c : *predicted) finite = finite && c.allFinite();
     const double side = finite ? sideOf(*predicted) : 0.0;
-    if (finite && side >= options_.minSidePx) {
-      const double m = options_.roiMarginPx;
-      const cv::Rect want(cv::Point(static_cast<int>(std::floor(std::max(-1e6, x0 - m))),
-                                    static_cast<int>(std::floor(std::max(-1e6, y0 - m)))),
-                          cv::Point(static_cast<int>(std::ceil(std::min(1e6, x1 + m))),
-                                    static_cast<int>(std::ceil(std::min(1e6, y1 + m)))));
-      r.roi = want & image;
-      r.roiTried = true;
-      if (r.roi.width > 2 * options_.minSidePx && r.roi.height > 2 * options_.minSidePx) {
-        const cv::Mat sub = gray(r.roi);
-        cv::Mat bin;
-        // The block must be wider than a black run of the code (up to a
-        // few cells) or thick black areas threshold as holes.
-        const int block = std::min(oddAtLeast3(side / 2.0), (std::min(sub.cols, sub.rows) - 1) | 1);
-        cv::adaptiveThreshold(sub, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, std::max(block, 3),
-                              options_.adaptiveC);
-        if (search(gray, bin, r.roi.tl(), &r.corners, &r.candidates, predicted)) {
-          r.found = true;
-          r.mode = DetectionMode::kRoi;
-          refine(gray, &r.corners);
-          return r;
-        }
-      }
+    if (finite && side >= options_.minSidePx && searchRoi(gray, *predicted, side, &r)) {
+      refine(gray, &r.corners);
+      return r;
     }
     if (!options_.fallbackToFull) return r;
   }
@@ -206,7 +238,7 @@ Result<MarkerDetection> MarkerDetector::detect(const cv::Mat& gray,
     cv::threshold(gray, bin, std::min(options_.globalThreshold, 255), 255, cv::THRESH_BINARY_INV);
   else
     cv::threshold(gray, bin, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
-  if (search(gray, bin, cv::Point(0, 0), &r.corners, &r.candidates, std::nullopt)) {
+  if (search(gray, bin, SearchWindow{}, &r.corners, &r.candidates, std::nullopt)) {
     r.found = true;
     r.mode = DetectionMode::kFull;
     refine(gray, &r.corners);

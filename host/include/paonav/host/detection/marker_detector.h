@@ -4,7 +4,12 @@
 //         marker is found and whenever the ROI search fails;
 //   roi   the corners predicted for this frame (orientation from the IMU,
 //         position from the last pose; the caller projects them) define a
-//         region with a margin, in which adaptive thresholding runs.
+//         region with a margin, in which adaptive thresholding runs. A large
+//         predicted marker is searched in a copy of the region decimated so
+//         that it keeps about roiDecimatedSidePx per side (the idea of
+//         ArUco3's canonical image, sized by the prediction instead of a
+//         fixed prior); decoding and sub-pixel corners use the full image.
+//         Quads far from the predicted size are not candidates.
 // Candidates are quads of the thresholded image, decoded against an OpenCV
 // (4.6 contrib) predefined dictionary; the configured id is kept and its
 // corners refined to sub-pixel on the original image.
@@ -32,6 +37,10 @@ struct MarkerDetectorOptions {
   std::string dictionary = "DICT_4X4_50";
   int markerId = 7;
   double roiMarginPx = 40.0;          // around the predicted corners' bounding box
+  // ROI search: decimate by floor(predicted side / this) (>= 1); <= 0: never.
+  double roiDecimatedSidePx = 64.0;
+  // ROI search: candidate quads' mean side within [1/r, r] x the predicted side.
+  double roiSideRatio = 2.0;
   int globalThreshold = -1;           // 0..255 fixed; < 0: Otsu per frame
   double minSidePx = 10.0;            // smaller quads are not candidates
   double adaptiveC = 7.0;             // adaptiveThreshold offset, gray levels
@@ -64,10 +73,18 @@ class MarkerDetector {
 
  private:
   MarkerDetector(const MarkerDetectorOptions& o, cv::Ptr<cv::aruco::Dictionary> d) : options_(o), dictionary_(d) {}
-  // Searches the binary image (marker dark = 255) whose origin is at offset
-  // in gray; true with the corners (full-image px, before refinement).
-  bool search(const cv::Mat& gray, const cv::Mat& binary, cv::Point offset, MarkerCornersPx* out,
+  // Where a binary image lies in the full one: pixel (x, y) of the binary
+  // image covers full-image pixels offset + [x, x + scale) (decimated by scale).
+  struct SearchWindow {
+    cv::Point offset;
+    int scale = 1;
+    double expectedSidePx = 0.0;      // > 0: candidates near this size only (full-image px)
+  };
+  // Searches the binary image (marker dark = 255); true with the corners
+  // (full-image px, before refinement).
+  bool search(const cv::Mat& gray, const cv::Mat& binary, const SearchWindow& window, MarkerCornersPx* out,
               int* candidates, const std::optional<MarkerCornersPx>& near) const;
+  bool searchRoi(const cv::Mat& gray, const MarkerCornersPx& predicted, double side, MarkerDetection* r) const;
   bool decode(const cv::Mat& gray, std::array<cv::Point2f, 4>& quad, int* id) const;
   void refine(const cv::Mat& gray, MarkerCornersPx* corners) const;
 
