@@ -29,11 +29,18 @@ Percentiles percentiles(std::vector<double> v) {
 FrameLatencies frameLatencies(const std::vector<hil::NavSample>& nav) {
   FrameLatencies out;
   std::set<uint64_t> seen;
+  TimeNs lastCapture = -1;
   for (const hil::NavSample& s : nav) {
     const v1::NavState& n = s.nav;
     ++out.navStates;
     const TimeNs publish = n.header().publish_time_ns();
-    out.imuToPublishMs.push_back(nsToMs(publish - n.header().capture_time_ns()));
+    const TimeNs capture = n.header().capture_time_ns();
+    // paonavd also publishes after each frame, stamped with the newest IMU
+    // time (or the frame's): only the first state of a new IMU time is one
+    // that sample triggered.
+    const bool byFrame = n.has_detection() && capture == n.detection().frame_host_time_ns();
+    if (capture != lastCapture && !byFrame) out.imuToPublishMs.push_back(nsToMs(publish - capture));
+    lastCapture = capture;
     if (!n.has_detection() || n.detection().frame_capture_time_ns() == 0) continue;
     const uint64_t seq = n.detection().frame_sequence();
     if (!seen.insert(seq).second) continue;  // only the first nav state carrying a frame

@@ -9,7 +9,8 @@
 //                       clock offset) -> publish time of the first nav state
 //                       that carries its detection
 //   imu_to_publish      an IMU sample's capture time (host clock, as paonavd
-//                       stamps the nav header) -> that nav state's publish time
+//                       stamps the nav header) -> the publish time of the nav
+//                       state it triggered (not the ones published after frames)
 //   capture_to_client   frame capture -> the nav state's arrival at this
 //                       tool's subscriber (what a display sees, before drawing)
 //   frame_processing    paonavd's own decode + pipeline time per frame

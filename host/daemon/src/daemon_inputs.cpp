@@ -2,6 +2,7 @@
 // marker, through the one input guard per link (DeviceLink::admit), into the
 // workflow; and what the inputs say about liveness (inputCondition). The
 // runtime, sockets, commands and publishing are in daemon.cpp.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -395,6 +396,9 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   lastDetectionMode_ = host::detectionModeName(r->mode);
   lastDetection_ = navDetection(f.header(), t, *r, pipeline_->options().intrinsics, pipeline_->options().markerSizeM);
   lastFrameProcessingMs_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wallStart).count();
+  // The frame's correction goes out now rather than with the next IMU
+  // sample (up to one IMU period later), at the newest time the IMU covers.
+  publishNav(std::max(t, lastImuHost_), clock_.now());
 }
 
 
