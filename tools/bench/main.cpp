@@ -81,10 +81,26 @@ void printRatios(FILE* out) {
 
 }  // namespace
 
+static constexpr const char* kUsage =
+    "paonav-bench: the frame path stage by stage, against OpenCV where OpenCV does the same job.\n"
+    "Names: stage/implementation/size[/marker distance], e.g.\n"
+    "  detect/opencv_default/1280x720/30cm  detect/opencv_aruco3/...  detect/paonav_full/...  detect/paonav_roi/...\n"
+    "  decode/jpeg/WxH  pose/ippe/WxH/Dcm  fuse/<filter>/{imu_step,marker_update}\n"
+    "  host/frame/WxH (decode -> detect -> pose -> fuse -> angles -> publish)  host/imu_sample/1280x720\n"
+    "  encode/jpeg/1280x720/quality:Q  encode/raw/...  render/...  tracker/sim_frame/...\n"
+    "Counters: wall_ms and process_cpu_ms per iteration (every thread of the process); detect/ also\n"
+    "found, ids_ok, corner_mean_px, corner_max_px, corner_radial_bias_px, within_0p1px (checked against\n"
+    "the rendered truth before timing), opencv_threads, and for ArUco3 the tuned minMarkerLengthRatio.\n"
+    "After the run: the detection table with the ratios OpenCV / paonav (stderr with JSON output).\n"
+    "Examples: paonav-bench --benchmark_filter=detect/ --benchmark_min_time=0.2\n"
+    "          paonav-bench --benchmark_format=json > bench.json\n\n";
+
 int main(int argc, char** argv) {
   bool json = false;
-  for (int i = 1; i < argc; ++i)
+  for (int i = 1; i < argc; ++i) {
     json = json || std::strcmp(argv[i], "--benchmark_format=json") == 0;
+    if (std::strcmp(argv[i], "--help") == 0) std::fputs(kUsage, stdout);
+  }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::AddCustomContext("opencv_threads", std::to_string(cv::getNumThreads()));

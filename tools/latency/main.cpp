@@ -171,9 +171,11 @@ nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, dou
     const auto before = a.cpuS.find(name);
     if (cpu && before != a.cpuS.end() && before->second) j["cpu_" + name + "_cores"] = (*cpu - *before->second) / wall;
   }
+  // A counter's growth over the window; 0 when the report lacks it.
+  const auto grew = [](const std::map<std::string, double>& d, const char* k) { return d.count(k) ? d.at(k) : 0.0; };
   if (a.tracker && b.tracker) {
     const auto d = counterDelta(*a.tracker, *b.tracker);
-    auto get = [&](const char* k) { return d.count(k) ? d.at(k) : 0.0; };
+    auto get = [&](const char* k) { return grew(d, k); };
     j["tracker_frames_captured"] = get("frames_captured");
     j["tracker_frames_published"] = get("frames_published");
     j["dropped_by_camera_source"] = get("frames_dropped");
@@ -183,7 +185,7 @@ nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, dou
   }
   if (a.daemon && b.daemon) {
     const auto d = counterDelta(*a.daemon, *b.daemon);
-    auto get = [&](const char* k) { return d.count(k) ? d.at(k) : 0.0; };
+    auto get = [&](const char* k) { return grew(d, k); };
     j["dropped_in_transport"] = get("tracker_dropped");
     j["dropped_superseded_in_paonavd"] = get("frames_superseded");
     j["dropped_stale_in_paonavd"] = get("frames_stale");
