@@ -160,11 +160,13 @@ namespace {
 
 // A marker almost facing the camera from further away: plain IPPE (lowest
 // reprojection error) picks the mirrored solution on some frames; the
-// pipeline, with the IMU prediction, must never fuse a flipped pose.
+// pipeline, with the IMU prediction, must never fuse a flipped pose. The
+// corners are accurate to ~0.05 px, so it takes a frontal marker far away
+// (~58 px at 0.6 m) for noise to tell the two solutions apart wrongly.
 TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
   ScenarioSpec spec = Scenario::builtIn().spec();
-  spec.motion.markerTiltDeg = 2.0;
-  spec.motion.markerDistanceM = 0.40;
+  spec.motion.markerTiltDeg = 1.0;
+  spec.motion.markerDistanceM = 0.60;
   spec.motion.reorientMinDeg = 1.0;
   spec.motion.reorientMaxDeg = 4.0;
   spec.motion.reorientations = 6;
@@ -212,7 +214,7 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
       fusedFlips += wrongChoice(*plain, fr->cameraMarker.q);
     }
   }
-  std::printf("near-frontal at 0.40 m: %d poses, plain IPPE flipped %d, IMU overruled %d, fused %d with %d flips\n",
+  std::printf("near-frontal at 0.60 m: %d poses, plain IPPE flipped %d, IMU overruled %d, fused %d with %d flips\n",
               frames, plainFlips, overruled, fused, fusedFlips);
   EXPECT_GT(plainFlips, 0) << "the scenario must flip plain IPPE";
   EXPECT_EQ(fusedFlips, 0);
