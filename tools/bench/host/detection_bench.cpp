@@ -53,6 +53,8 @@ class Detector {
   virtual void run(const DetectionFrame& f, Detected* out) = 0;
 };
 
+// cv::aruco::detectMarkers; minMarkerLengthRatio < 0: its default mode,
+// otherwise ArUco3 with that ratio (0: ArUco3 without downscaling).
 class OpenCvDetector final : public Detector {
  public:
   OpenCvDetector(const FrameSet& set, float minMarkerLengthRatio) : dict_(host::dictionaryByName(set.dictionary).value()) {

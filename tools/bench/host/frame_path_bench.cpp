@@ -81,7 +81,7 @@ class HostPath {
   v1::NavState nav_;
   v1::NavDetection detection_;
   v1::Header frameHeader_;
-  TimeNs nextImu_ = 0, lastT_ = 0;
+  TimeNs nextImu_ = 0;
   uint64_t frames_ = 0, roi_ = 0, fused_ = 0, received_ = 0, navSeq_ = 0;
 };
 
@@ -178,7 +178,6 @@ void HostPath::imu() {
 }
 
 void HostPath::publish(TimeNs t) {
-  lastT_ = t;
   const host::NavEstimate e = pipeline_->estimate(t);
   nav_.Clear();
   nav_.mutable_header()->set_device_id("paonavd-bench");
