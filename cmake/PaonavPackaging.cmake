@@ -93,6 +93,12 @@ if(PAONAV_BUILD_TRACKER)
   paonav_package(tracker paonav-tracker paonav-tracker.service "${etc}/paonav/tracker.toml"
                  "--subsystem-match=video4linux --subsystem-match=media --subsystem-match=dma_heap" "")
   set(CPACK_DEBIAN_TRACKER_PACKAGE_RECOMMENDS chrony)
+  if(CMAKE_CROSSCOMPILING)
+    # The board's libcamera is Raspberry Pi OS's package, not a dpkg-installed
+    # library here (tools/dev cross-builds the same ABI from source), so
+    # dpkg-shlibdeps cannot name it: the dependency is written by name.
+    set(CPACK_DEBIAN_TRACKER_PACKAGE_DEPENDS "${CPACK_DEBIAN_TRACKER_PACKAGE_DEPENDS}, ${PAONAV_LIBCAMERA_PACKAGE}")
+  endif()
 endif()
 if(PAONAV_BUILD_MARKER)
   paonav_package(marker paonav-marker paonav-marker.service "${etc}/paonav/marker.toml"

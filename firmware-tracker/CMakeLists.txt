@@ -14,6 +14,19 @@ if(NOT DEFINED PAONAV_TRACKER_SIM)
 endif()
 
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+# The board runs Raspberry Pi OS, whose libcamera is the Raspberry Pi fork
+# (0.5 and later; each 0.X is a new ABI). A tracker built for the board
+# against anything older (Debian's arm64 0.0.3) would not start there.
+if(CMAKE_CROSSCOMPILING AND LIBCAMERA_VERSION VERSION_LESS 0.5)
+  message(FATAL_ERROR "paonav-tracker for the board found libcamera ${LIBCAMERA_VERSION} (${LIBCAMERA_LIBDIR}); "
+          "it must build against the Raspberry Pi libcamera >= 0.5 that Raspberry Pi OS ships: "
+          "`tools/dev cross` cross-builds it from ../shared/third-party and puts it first on PKG_CONFIG_PATH")
+endif()
+# The runtime package of that ABI, by the name Raspberry Pi OS gives it
+# (libcamera0.7 for libcamera.so.0.7): the tracker package depends on it.
+string(REGEX MATCH "^[0-9]+\\.[0-9]+" paonav_libcamera_abi "${LIBCAMERA_VERSION}")
+set(PAONAV_LIBCAMERA_PACKAGE "libcamera${paonav_libcamera_abi} (>= ${LIBCAMERA_VERSION})" CACHE INTERNAL
+    "Debian dependency of the tracker package on its libcamera")
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
 if(PAONAV_TRACKER_SIM)
