@@ -46,6 +46,18 @@ TEST(WebCommand, BuildsEachWorkflowStep) {
   EXPECT_TRUE(parsePageRequest(R"({"command":"status"})")->command.has_status());
 }
 
+TEST(WebCommand, ForceOnlyWhenThePageAsksForIt) {
+  auto r = parsePageRequest(R"({"command":"reset","scope":"tracking"})");
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->command.force());
+  r = parsePageRequest(R"({"command":"reset","scope":"tracking","force":true})");
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->command.force());
+  r = parsePageRequest(R"({"command":"track","force":false})");
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->command.force());
+}
+
 TEST(WebCommand, RefusesWhatPaonavdMustNeverSeeNamingTheField) {
   struct Case {
     const char* json;
@@ -64,6 +76,8 @@ TEST(WebCommand, RefusesWhatPaonavdMustNeverSeeNamingTheField) {
       {R"({"command":"track","native_inclination_deg":40})", "native_anteversion_deg"},
       {R"({"command":"register","window_s":-1})", "window_s"},
       {R"({"command":"reset"})", "scope"},
+      {R"({"command":"track","force":"yes"})", "force"},
+      {R"({"command":"track","force":1})", "force"},
   };
   for (const auto& c : cases) {
     auto r = parsePageRequest(c.json);

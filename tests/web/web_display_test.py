@@ -238,6 +238,7 @@ class Page:
         for k, v in (fields or {}).items():
             js += f"document.getElementById({json.dumps(k)}).value = {json.dumps(str(v))};"
         js += ("window.paonav.lastReply = null; document.querySelector('button[data-cmd=%s]').click();"
+               "window.paonav.lastConfirm = document.getElementById('confirm-title').textContent;"
                "document.getElementById('confirm').open && document.getElementById('confirm-ok').click(); true" % cmd)
         assert self.b.eval(js)
         deadline = time.monotonic() + timeout
@@ -402,6 +403,22 @@ def main():
             time.sleep(0.1)
         check("paonavd lost" not in st["detail"] and "restarted" in st["daemon"],
               f"paonavd restarted: page follows it ({st['title']}: {st['detail']}; {st['daemon']})")
+
+        # Tracking was restored from the state file. Ending it from the page
+        # takes a dialog that says so, and only then the request's force.
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and not page.b.eval("!!(window.paonav.state.status && window.paonav.state.status.tracking)"):
+            time.sleep(0.1)
+        r = page.step("reset_tracking")
+        title = browser.eval("window.paonav.lastConfirm")
+        check(r["ok"] and "ends the tracking" in title,
+              f"tracking stopped from the page after a warning ({title!r}): {r['message']}")
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and page.b.eval("!!(window.paonav.state.status && window.paonav.state.status.tracking)"):
+            time.sleep(0.1)
+        st = page.state()
+        check(st["inc"] == "—" and not page.b.eval("!!(window.paonav.state.status && window.paonav.state.status.tracking)"),
+              f"after stopping: no angles, not tracking ({st['title']})")
     except Exception as e:  # a failure to run is a failure
         failures.append(f"error: {e}")
         print(f"FAIL error: {e}", flush=True)

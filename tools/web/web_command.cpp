@@ -125,6 +125,10 @@ Result<PageRequest> parsePageRequest(const std::string& text) {
                                   "\" (status, calibrate_start, calibrate_progress, calibrate_solve, "
                                   "calibrate_cancel, register, track, set_target, clear_target, reset)");
   }
+  if (j.contains("force")) {
+    if (!j.at("force").is_boolean()) return invalid("force", "must be true or false");
+    cmd.set_force(j.at("force").get<bool>());
+  }
   return req;
 }
 

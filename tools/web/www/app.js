@@ -248,9 +248,11 @@ const CONFIRM = {
   track: ["Start tracking (t0)?", "The marker must be fixed on the fragment, before any reorientation. The current orientation becomes the plan's native orientation."],
   set_target: ["Set the target?", ""],
   clear_target: ["Clear the target?", "The display will show no target."],
+  reset_tracking: ["Stop tracking?", "No angles are shown until tracking is started again (step 3). A device-identity alarm is cleared with it: the devices talking now are adopted."],
 };
 
 function commandBody(cmd) {
+  if (cmd === "reset_tracking") return { command: "reset", scope: "tracking" };
   const body = { command: cmd };
   if (cmd === "track") {
     const side = $("track-side").value, inc = $("track-inc").value, ant = $("track-ant").value;
@@ -263,12 +265,24 @@ function commandBody(cmd) {
   return body;
 }
 
+// While tracking runs, these end it (the daemon refuses them without `force`).
+// The page asks for force only when the confirmation said so, so a surgeon
+// never ends tracking by a dialog that did not warn of it; when the page's
+// status is older than the truth the daemon's refusal is shown instead.
+const ENDS_TRACKING = new Set(["calibrate_start", "calibrate_solve", "register", "track", "reset_tracking"]);
+
 function confirmThen(cmd) {
   const body = commandBody(cmd);
-  const [title, text] = CONFIRM[cmd];
+  let [title, text] = CONFIRM[cmd];
+  if (cmd === "set_target")
+    text = `Target radiographic inclination ${body.inclination_deg}°, anteversion ${body.anteversion_deg}°.`;
+  if (ENDS_TRACKING.has(cmd) && state.status && state.status.tracking) {
+    title += " This ends the tracking now running.";
+    text = "Tracking is running: this discards its t0 reference and the angles shown until tracking is started again. " + text;
+    body.force = true;
+  }
   $("confirm-title").textContent = title;
-  $("confirm-text").textContent = cmd === "set_target"
-    ? `Target radiographic inclination ${body.inclination_deg}°, anteversion ${body.anteversion_deg}°.` : text;
+  $("confirm-text").textContent = text;
   const dlg = $("confirm");
   dlg.dataset.cmd = cmd;
   dlg.returnValue = "";
