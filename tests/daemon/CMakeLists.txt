@@ -19,3 +19,6 @@ endif()
 paonav_add_test(NAME igtl_server_tests LABEL integration TIMEOUT 120
   SOURCES igtl_server_test.cpp
   LIBS paonav_daemon_core paonav::openigtlink)
+paonav_add_test(NAME daemon_igtl_tests LABEL integration TIMEOUT 120
+  SOURCES daemon_igtl_test.cpp
+  LIBS paonav_daemon_core paonav::openigtlink paonav::test_support)

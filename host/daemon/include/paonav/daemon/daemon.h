@@ -80,6 +80,8 @@ class Daemon {
 
   const std::string& navEndpoint() const { return nav_->endpoint(); }
   const std::string& commandEndpoint() const { return commands_->endpoint(); }
+  // The OpenIGTLink server's port (0: [igtl] not enabled).
+  int igtlPort() const { return igtl_ ? igtl_->port() : 0; }
   const DaemonCounters& counters() const { return counters_; }
   const std::vector<std::string>& restoreNotes() const { return restoreNotes_; }
   const AuditLog& auditLog() const { return *audit_; }
