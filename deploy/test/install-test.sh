@@ -16,12 +16,13 @@
 #      line), each sends READY=1 and WATCHDOG=1 to a notify socket as systemd
 #      would see it, and `paonav status` gets an answer from the installed
 #      paonavd naming both devices;
+#   4b. with systemd-nspawn (systemd-container), a copy of that root booted
+#      with systemd as PID 1 (boot-test.sh): the units started by systemd,
+#      StateDirectory, the watchdog's kill and restarts without a start limit;
 #   5. purge leaves no paonav file behind except /var/lib/paonav (the units'
 #      StateDirectory) and the paonav user.
-# What cannot be checked here: systemd is not PID 1 in a chroot, so the units
-# are verified statically, not started; the sandboxing (DevicePolicy,
-# ProtectSystem, LimitRTPRIO), StateDirectory creation, Restart= and the
-# watchdog's kill are systemd's own and are not exercised.
+# Not exercised: the sandbox's effect on real devices (DevicePolicy with a
+# camera or an I2C bus present) and LimitRTPRIO's real-time priority.
 set -euo pipefail
 
 cache="${1:-}"; shift || true
@@ -30,6 +31,7 @@ cache="${1:-}"; shift || true
 debs=()
 for d in "$@"; do debs+=("$(readlink -f "$d")"); done
 
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 say() { printf '\033[1m==> install-test: %s\033[0m\n' "$*" >&2; }
 fail() { printf 'install-test: FAIL: %s\n' "$*" >&2; exit 1; }
 
@@ -203,6 +205,23 @@ PY
   pids=()
   ran=1
   rm -f "$root"/run/*.sock "$root/etc/paonav/camera.yaml"
+  # The same installation booted with systemd as PID 1: what a chroot cannot
+  # show (Type=notify seen by systemd, StateDirectory, the watchdog's kill,
+  # restarts without a start limit). In a copy, so the purge below is judged
+  # on the chroot's installation alone.
+  if command -v systemd-nspawn >/dev/null; then
+    say "boot the installed root with systemd as PID 1 (systemd-nspawn)"
+    umount -l "$root/var/cache/apt/archives" "$root/dev" "$root/proc" 2>/dev/null || true
+    mounts=()
+    cp -a --reflink=auto "$root" "$work/boot-root"
+    "$here/boot-test.sh" "$work/boot-root" "$work" || fail "the booted installation failed its checks (above)"
+    rm -rf "$work/boot-root"
+    mount -t proc proc "$root/proc"; mounts+=("$root/proc")
+    bind /dev "$root/dev"
+    bind "$archives" "$root/var/cache/apt/archives"
+  else
+    say "systemd-nspawn not found (package systemd-container): the units are not booted"
+  fi
 fi
 
 # The keys are the administrator's (made by paonav keygen, not shipped): they
