@@ -21,7 +21,6 @@ namespace {
 
 using namespace test;
 constexpr int kW = 320, kH = 180;
-constexpr double kRateRadS = 0.2;  // the fragment turns about the IMU's z axis
 
 class IgtlDaemon : public ::testing::Test {
  protected:
@@ -29,11 +28,7 @@ class IgtlDaemon : public ::testing::Test {
     dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     writeTrackingState(dir_ / "state");
     devices_ = std::make_unique<FakeDevices>(kW, kH);
-    const TimeNs t0 = MonotonicClock::instance().now();
-    devices_->imuOrientation = [t0](TimeNs t) {
-      return Quat(Eigen::AngleAxisd(kRateRadS * nsToSec(t - t0), Vec3::UnitZ()));
-    };
-    devices_->imuRate = [](TimeNs) { return Vec3(0, 0, kRateRadS); };
+    devices_->showMarker(7, 80);  // the saved session's marker, in view: optical tracking
     DaemonConfig c;
     c.tracker = {devices_->trackerEndpoint(), ""};
     c.marker = {devices_->markerEndpoint(), ""};
@@ -118,7 +113,12 @@ class IgtlDaemon : public ::testing::Test {
 TEST_F(IgtlDaemon, SlicerSeesTheNavStateWhileLiveAndAStatusOnceItIsNot) {
   IgtlClient client(daemon_->igtlPort());
   ASSERT_TRUE(client.connected());
-  // Resumed tracking with the marker out of view: IMU only, live.
+  // Resumed tracking: live once the marker is seen again.
+  std::optional<Received> ok;
+  for (int i = 0; i < 1000 && !(ok && ok->device == "paonav" && ok->code == igtl::StatusMessage::STATUS_OK); ++i)
+    ok = client.next();
+  ASSERT_TRUE(ok && ok->code == igtl::StatusMessage::STATUS_OK)
+      << "never live: " << (latestNav() ? latestNav()->reason() : std::string("no nav state"));
   int transforms = 0, statusOk = 0;
   double worst = 0;
   const TimeNs until = MonotonicClock::instance().now() + secToNs(3.0);
@@ -140,8 +140,7 @@ TEST_F(IgtlDaemon, SlicerSeesTheNavStateWhileLiveAndAStatusOnceItIsNot) {
   }
   EXPECT_GE(transforms, 50) << "the fragment at 50 Hz for 3 s";
   EXPECT_GE(statusOk, 5);
-  // float matrix elements of the published quaternion (the fragment turns
-  // 0.2 rad/s, so a transform of an older state would differ by more)
+  // float matrix elements of a published quaternion
   EXPECT_LT(worst, 1e-5);
 
   // The marker board goes silent: STALE, then no transform at all.

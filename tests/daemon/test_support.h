@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <opencv2/aruco.hpp>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -96,6 +97,15 @@ class FakeDevices {
   void restart() {
     ++session;
     imuSeq_ = frameSeq_ = 1;
+  }
+  // Frames that show ArUco marker `id` (DICT_4X4_50), `side` px, frontal in
+  // the middle of a light image, from now on.
+  void showMarker(int id, int side) {
+    cv::Mat img(height_, width_, CV_8UC1, cv::Scalar(230));
+    cv::Mat marker;
+    cv::aruco::drawMarker(cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50), id, side, marker);
+    marker.copyTo(img(cv::Rect((width_ - side) / 2, (height_ - side) / 2, side, side)));
+    image_.assign(img.datastart, img.dataend);
   }
   // Frames of another size from now on.
   void setFrameSize(int width, int height) {
