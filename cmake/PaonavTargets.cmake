@@ -1,12 +1,20 @@
 # Warning and sanitizer flags are applied per target, never globally.
 add_library(paonav_build_flags INTERFACE)
 target_compile_options(paonav_build_flags INTERFACE
-  -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wcast-align
+  -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local> -Wnon-virtual-dtor -Wcast-align
   -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough
   $<$<BOOL:${PAONAV_WERROR}>:-Werror>)
 if(PAONAV_SANITIZE)
   target_compile_options(paonav_build_flags INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(paonav_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(PAONAV_FUZZ)
+  # Coverage for libFuzzer in every project library; the fuzzers themselves
+  # link -fsanitize=fuzzer (fuzz/CMakeLists.txt). UB aborts, so libFuzzer
+  # keeps the input that caused it.
+  target_compile_options(paonav_build_flags INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(paonav_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 target_compile_definitions(paonav_build_flags INTERFACE

@@ -17,7 +17,7 @@ add_library(paonav_daemon_core STATIC
   src/config.cpp src/intrinsics_file.cpp src/jpeg_decoder.cpp src/device_link.cpp
   src/clock_sync.cpp src/state_store.cpp src/calibration_session.cpp src/workflow.cpp
   src/workflow_state.cpp src/audit_log.cpp src/daemon.cpp src/daemon_inputs.cpp src/daemon_audit.cpp
-  src/igtl_server.cpp src/nav_detection.cpp src/frame_timing.cpp)
+  src/igtl_server.cpp src/nav_detection.cpp src/frame_timing.cpp src/frame_content.cpp)
 add_library(paonav::daemon_core ALIAS paonav_daemon_core)
 target_include_directories(paonav_daemon_core PUBLIC include)
 target_link_libraries(paonav_daemon_core

@@ -2,7 +2,7 @@
 pkg_check_modules(TURBOJPEG_TEST REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(SODIUM_TEST REQUIRED IMPORTED_TARGET libsodium)
 paonav_add_test(NAME daemon_unit_tests LABEL unit
-  SOURCES workflow_test.cpp workflow_trust_test.cpp audit_log_test.cpp daemon_parts_test.cpp
+  SOURCES workflow_test.cpp workflow_trust_test.cpp audit_log_test.cpp daemon_parts_test.cpp frame_content_test.cpp
   LIBS paonav_daemon_core PkgConfig::TURBOJPEG_TEST PkgConfig::SODIUM_TEST)
 paonav_add_test(NAME daemon_integration_tests LABEL integration TIMEOUT 180
   SOURCES daemon_integration_test.cpp input_integrity_test.cpp

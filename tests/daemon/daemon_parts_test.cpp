@@ -448,6 +448,40 @@ TEST(IntrinsicsFile, ReadsOpenCvYaml) {
   std::filesystem::remove_all(dir);
 }
 
+// Found by intrinsics_fuzz: OpenCV allocates what a matrix header declares
+// before reading its data, so a garbled "rows" asked for gigabytes.
+TEST(IntrinsicsFile, AMatrixDeclaringAHugeSizeIsRefusedBeforeItIsAllocated) {
+  const auto dir = freshDir("intr-huge");
+  const std::string head = "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\n";
+  const std::string k = "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                        "   data: [ 900., 0., 640., 0., 905., 360., 0., 0., 1. ]\n";
+  ASSERT_TRUE(writeFileAtomic(dir / "k.yaml", head + "camera_matrix: !!opencv-matrix\n   rows: 100000000\n"
+                                                     "   cols: 3\n   dt: d\n   data: [ 1., 2., 3. ]\n").ok());
+  auto bigK = loadIntrinsicsFile(dir / "k.yaml");
+  ASSERT_FALSE(bigK.ok());
+  EXPECT_NE(bigK.error().message.find("camera_matrix is not 3x3"), std::string::npos) << bigK.error().message;
+  ASSERT_TRUE(writeFileAtomic(dir / "d.yaml", head + k + "distortion_coefficients: !!opencv-matrix\n"
+                                                         "   rows: 1\n   cols: 200000000\n   dt: d\n"
+                                                         "   data: [ 0., 0., 0., 0., 0. ]\n").ok());
+  auto bigD = loadIntrinsicsFile(dir / "d.yaml");
+  ASSERT_FALSE(bigD.ok());
+  EXPECT_NE(bigD.error().message.find("more than 14 values"), std::string::npos) << bigD.error().message;
+  ASSERT_TRUE(writeFileAtomic(dir / "ok.yaml", head + k).ok());
+  EXPECT_TRUE(loadIntrinsicsFile(dir / "ok.yaml").ok());
+  std::filesystem::remove_all(dir);
+}
+
+// Found by intrinsics_fuzz: OpenCV 4.6's XML parser dereferences NULL on
+// this truncated file; paonavd reads intrinsics as YAML only.
+TEST(IntrinsicsFile, ADamagedXmlFileIsRefusedWithoutReachingOpenCvsXmlParser) {
+  const auto dir = freshDir("intr-xml");
+  ASSERT_TRUE(writeFileAtomic(dir / "camera.xml", "<?xml vgrsion=").ok());
+  auto in = loadIntrinsicsFile(dir / "camera.xml");
+  ASSERT_FALSE(in.ok());
+  EXPECT_NE(in.error().message.find("camera.xml"), std::string::npos) << in.error().message;
+  std::filesystem::remove_all(dir);
+}
+
 TEST(IntrinsicsFile, ScalesToAnotherSizeOfTheSameAspectOrRefuses) {
   CameraIntrinsics c;
   c.fx = 1000;

@@ -8,6 +8,7 @@
 
 #include "paonav/common/log.h"
 #include "paonav/daemon/daemon.h"
+#include "paonav/daemon/frame_content.h"
 #include "paonav/daemon/frame_timing.h"
 #include "paonav/daemon/nav_detection.h"
 #include "paonav/v1/command.pb.h"
@@ -301,16 +302,11 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   }
   // Content checks first: a frame that lies about itself must not move the
   // link's sequence or liveness.
-  const bool jpeg = f.encoding() == v1::PIXEL_ENCODING_JPEG;
-  if (!jpeg) {
-    const uint64_t need = static_cast<uint64_t>(f.stride()) * f.height();
-    if (f.encoding() != v1::PIXEL_ENCODING_GRAY8 || f.width() == 0 || f.height() == 0 || f.stride() < f.width() ||
-        f.data().size() != need) {
-      trackerLink_.reject("frame content disagrees with its header");
-      ++counters_.framesRejected;
-      inputSecurityEvent("malformed_message", trackerLink_, "frame content disagrees with its header", now);
-      return;
-    }
+  if (auto st = checkFrameHeader(f); !st.ok()) {
+    trackerLink_.reject(st.error().message);
+    ++counters_.framesRejected;
+    inputSecurityEvent("malformed_message", trackerLink_, st.error().message, now);
+    return;
   }
   updatePins(now);
   if (trackerLink_.restartsWith(f.header())) trackerClock_.reset();
@@ -331,23 +327,14 @@ void Daemon::processFrame(const Message& m, TimeNs now) {
   const auto wallStart = std::chrono::steady_clock::now();
   host::FrameInput in;
   in.t = t;
-  if (jpeg) {
-    if (auto st = jpeg_.decode(f.data(), &image_); !st.ok()) {
-      trackerLink_.reject("undecodable JPEG");
-      ++counters_.framesRejected;
-      PAONAV_LOG(kDebug, "tracker") << st.error().describe();
-      return;
-    }
-    if (image_.width != static_cast<int>(f.width()) || image_.height != static_cast<int>(f.height())) {
-      trackerLink_.reject("JPEG size disagrees with the frame header");
-      ++counters_.framesRejected;
-      return;
-    }
-    in.image = {image_.pixels.data(), image_.width, image_.height, image_.stride};
-  } else {
-    in.image = {reinterpret_cast<const uint8_t*>(f.data().data()), static_cast<int>(f.width()),
-                static_cast<int>(f.height()), static_cast<int>(f.stride())};
+  auto image = frameImage(f, &jpeg_, &image_);
+  if (!image.ok()) {
+    trackerLink_.reject(image.error().message);
+    ++counters_.framesRejected;
+    PAONAV_LOG(kDebug, "tracker") << image.error().describe();
+    return;
   }
+  in.image = *image;
   const auto& intr = pipeline_->options().intrinsics;
   if (in.image.width != intr.width || in.image.height != intr.height) {
     const std::string size = std::to_string(in.image.width) + "x" + std::to_string(in.image.height);

@@ -3,17 +3,48 @@
 #include <opencv2/core.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
+#include "paonav/common/atomic_file.h"
+
 namespace paonav::daemon {
+namespace {
+
+// OpenCV allocates a matrix of the rows x cols its header declares before it
+// reads the data, so a damaged header ("rows: 3" garbled into a huge number)
+// would ask for gigabytes. The declared size is checked first; a node that
+// is absent or not a matrix is left to OpenCV (it reads as empty).
+bool declaresAtMost(const cv::FileNode& n, int maxElements) {
+  if (!n.isMap()) return true;
+  const cv::FileNode rows = n["rows"], cols = n["cols"];
+  if (!rows.isInt() || !cols.isInt()) return false;
+  const int64_t r = static_cast<int>(rows), c = static_cast<int>(cols);
+  return r >= 0 && c >= 0 && r * c <= maxElements;
+}
+
+}  // namespace
 
 Result<CameraIntrinsics> loadIntrinsicsFile(const std::filesystem::path& path) {
   const std::string name = path.string();
   if (name.empty()) return Error(ErrorCode::kInvalidArgument, "no camera intrinsics file configured (camera.intrinsics)");
   if (!std::filesystem::exists(path)) return Error(ErrorCode::kNotFound, name + ": no such intrinsics file");
+  // An intrinsics file is a few hundred bytes; anything near the limit is not one.
+  auto text = readFile(path, 1 << 20);
+  if (!text.ok()) return text.error().wrap("camera intrinsics");
+  // YAML only: OpenCV picks its parser from the content, XML for anything
+  // that is not YAML or JSON, and 4.6's XML parser dereferences NULL on some
+  // damaged files (found by intrinsics_fuzz). A damaged file must be refused,
+  // not crash paonavd at start. OpenCV writes the directive first.
+  if (text->rfind("%YAML", 0) != 0)
+    return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML file (it starts with %YAML:1.0)");
   try {
-    cv::FileStorage fs(name, cv::FileStorage::READ);
-    if (!fs.isOpened()) return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML/XML file");
+    cv::FileStorage fs(*text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    if (!fs.isOpened()) return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML file");
+    // 3x3, and at most OpenCV's 14 distortion coefficients (as 1xN or Nx1).
+    if (!declaresAtMost(fs["camera_matrix"], 9)) return Error(ErrorCode::kCorrupt, name + ": camera_matrix is not 3x3");
+    if (!declaresAtMost(fs["distortion_coefficients"], 14))
+      return Error(ErrorCode::kCorrupt, name + ": distortion_coefficients has more than 14 values");
     cv::Mat k, d;
     fs["camera_matrix"] >> k;
     fs["distortion_coefficients"] >> d;

@@ -1,6 +1,7 @@
 #pragma once
-// Camera intrinsics from an OpenCV YAML/XML file (cv::FileStorage), as written
-// by OpenCV's calibration tools: camera_matrix (3x3), distortion_coefficients
+// Camera intrinsics from an OpenCV YAML file (cv::FileStorage, read as YAML
+// whatever its name), as written by OpenCV's calibration tools and
+// paonav-calibrate-camera: camera_matrix (3x3), distortion_coefficients
 // (k1 k2 p1 p2 [k3 ...]), image_width, image_height.
 
 #include <filesystem>

@@ -1,0 +1,32 @@
+// CURVE key files (written by `paonav keygen`, named in every program's
+// [security]): a secret key file (mode 0600), a public key file and an
+// allow-list, read from disk as the programs read them. The first byte
+// picks which.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "fuzz_support.h"
+#include "paonav/common/curve_keys.h"
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  paonav::fuzz::quietLogs();
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size == 0) return 0;
+  const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
+  switch (data[0] % 3) {
+    case 0:
+      (void)paonav::readSecretKeyFile(paonav::fuzz::writeScratchFile("host.key", text, 0600));
+      break;
+    case 1:
+      (void)paonav::readPublicKeyFile(paonav::fuzz::writeScratchFile("host.pub", text));
+      break;
+    default:
+      (void)paonav::readAllowList(paonav::fuzz::writeScratchFile("allow.toml", text));
+      break;
+  }
+  return 0;
+}
