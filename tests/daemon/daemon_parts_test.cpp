@@ -471,14 +471,19 @@ TEST(IntrinsicsFile, AMatrixDeclaringAHugeSizeIsRefusedBeforeItIsAllocated) {
   std::filesystem::remove_all(dir);
 }
 
-// Found by intrinsics_fuzz: OpenCV 4.6's XML parser dereferences NULL on
-// this truncated file; paonavd reads intrinsics as YAML only.
-TEST(IntrinsicsFile, ADamagedXmlFileIsRefusedWithoutReachingOpenCvsXmlParser) {
-  const auto dir = freshDir("intr-xml");
+// Found by intrinsics_fuzz: OpenCV 4.6's XML parser dereferences NULL on the
+// first file and its YAML parser never returns on the second; only text in
+// the layout OpenCV writes reaches them.
+TEST(IntrinsicsFile, DamagedFilesAreRefusedBeforeOpenCvsParsersSeeThem) {
+  const auto dir = freshDir("intr-damaged");
   ASSERT_TRUE(writeFileAtomic(dir / "camera.xml", "<?xml vgrsion=").ok());
-  auto in = loadIntrinsicsFile(dir / "camera.xml");
-  ASSERT_FALSE(in.ok());
-  EXPECT_NE(in.error().message.find("camera.xml"), std::string::npos) << in.error().message;
+  auto xml = loadIntrinsicsFile(dir / "camera.xml");
+  ASSERT_FALSE(xml.ok());
+  EXPECT_NE(xml.error().message.find("camera.xml: line 1 "), std::string::npos) << xml.error().message;
+  ASSERT_TRUE(writeFileAtomic(dir / "loop.yaml", "%YAML:1.0\n---mr_at:1\n-0.--mr_at: d\n1.\xff\xff\xff" "0e").ok());
+  auto loop = loadIntrinsicsFile(dir / "loop.yaml");
+  ASSERT_FALSE(loop.ok());
+  EXPECT_NE(loop.error().message.find("loop.yaml: line 2 "), std::string::npos) << loop.error().message;
   std::filesystem::remove_all(dir);
 }
 

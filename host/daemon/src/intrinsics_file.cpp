@@ -2,9 +2,12 @@
 
 #include <opencv2/core.hpp>
 
+#include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <string>
+#include <string_view>
 
 #include "paonav/common/atomic_file.h"
 
@@ -23,6 +26,44 @@ bool declaresAtMost(const cv::FileNode& n, int maxElements) {
   return r >= 0 && c >= 0 && r * c <= maxElements;
 }
 
+// OpenCV 4.6's parsers are not safe on damaged input (intrinsics_fuzz found
+// a NULL dereference in the XML parser, std::length_error escaping and an
+// endless loop in the YAML parser), so only text in the block layout OpenCV
+// itself writes reaches them: the %YAML:1.0 directive, then lines that are
+// blank, "---", comments, "key: value" (a key of letters, digits and '_'),
+// or indented continuations of a number list; printable ASCII only. Returns
+// the 1-based number of the first line that is none of these, 0 when all are.
+size_t firstUnexpectedLine(const std::string& text) {
+  constexpr std::string_view kDirective = "%YAML:1.0";
+  if (text.compare(0, kDirective.size(), kDirective) != 0) return 1;
+  size_t lineNo = 0;
+  for (size_t start = 0; start < text.size();) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::string_view line(text.data() + start, end - start);
+    start = end + 1;
+    ++lineNo;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    for (char c : line)
+      if (c < 0x20 || c > 0x7e) return lineNo;
+    if (lineNo == 1) {
+      if (line != kDirective) return lineNo;
+      continue;
+    }
+    const size_t indent = line.find_first_not_of(' ');
+    if (indent == std::string_view::npos || line == "---" || line[indent] == '#') continue;
+    const std::string_view rest = line.substr(indent);
+    size_t k = 0;
+    while (k < rest.size() && (std::isalnum(static_cast<unsigned char>(rest[k])) || rest[k] == '_')) ++k;
+    const bool keyValue =
+        k > 0 && k < rest.size() && rest[k] == ':' && (k + 1 == rest.size() || rest[k + 1] == ' ');
+    const bool numbers =
+        indent > 0 && rest.find_first_not_of("0123456789+-.eE, []") == std::string_view::npos;
+    if (!keyValue && !numbers) return lineNo;
+  }
+  return 0;
+}
+
 }  // namespace
 
 Result<CameraIntrinsics> loadIntrinsicsFile(const std::filesystem::path& path) {
@@ -32,12 +73,11 @@ Result<CameraIntrinsics> loadIntrinsicsFile(const std::filesystem::path& path) {
   // An intrinsics file is a few hundred bytes; anything near the limit is not one.
   auto text = readFile(path, 1 << 20);
   if (!text.ok()) return text.error().wrap("camera intrinsics");
-  // YAML only: OpenCV picks its parser from the content, XML for anything
-  // that is not YAML or JSON, and 4.6's XML parser dereferences NULL on some
-  // damaged files (found by intrinsics_fuzz). A damaged file must be refused,
-  // not crash paonavd at start. OpenCV writes the directive first.
-  if (text->rfind("%YAML", 0) != 0)
-    return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML file (it starts with %YAML:1.0)");
+  // A damaged file must be refused, not crash or hang paonavd at start.
+  if (const size_t bad = firstUnexpectedLine(*text); bad != 0)
+    return Error(ErrorCode::kCorrupt,
+                 name + ": line " + std::to_string(bad) +
+                     " is not in the layout of an OpenCV YAML file (%YAML:1.0, key: value)");
   try {
     cv::FileStorage fs(*text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     if (!fs.isOpened()) return Error(ErrorCode::kCorrupt, name + ": not an OpenCV YAML file");
@@ -77,6 +117,9 @@ Result<CameraIntrinsics> loadIntrinsicsFile(const std::filesystem::path& path) {
     return in;
   } catch (const cv::Exception& e) {
     return Error(ErrorCode::kCorrupt, name + ": " + e.what());
+  } catch (const std::exception& e) {
+    // OpenCV's parser also lets standard exceptions out.
+    return Error(ErrorCode::kCorrupt, name + ": not a readable OpenCV YAML file (" + e.what() + ")");
   }
 }
 
