@@ -199,6 +199,16 @@ TEST(CalibrationProfile, TomlRoundTripAndErrorsNameTheKey) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.error().message.find("acc_offset"), std::string::npos);
   EXPECT_FALSE(CalibrationProfile::fromToml("format = \"other\"\n", "<bad>").ok());
+  // Not numbers an int16 register can hold (NaN: found by marker_config_fuzz, UB before).
+  for (const char* v : {"nan", "inf", "-inf", "1.5", "40000"}) {
+    auto r = CalibrationProfile::fromToml(std::string("format = \"paonav-bno055-profile-1\"\nacc_offset = [0, 0, 0]\n"
+                                                      "mag_offset = [0, 0, 0]\ngyr_offset = [") +
+                                              v + ", 0, 0]\n",
+                                          "<bad>");
+    ASSERT_FALSE(r.ok()) << v;
+    EXPECT_NE(r.error().message.find("gyr_offset: entries must be int16 integers"), std::string::npos)
+        << r.error().message;
+  }
 }
 
 }  // namespace

@@ -71,7 +71,8 @@ Result<CalibrationProfile> CalibrationProfile::fromToml(std::string_view text, c
       return;
     }
     for (size_t i = 0; i < 3; ++i) {
-      if (v[i] < s16.lo || v[i] > s16.hi || v[i] != static_cast<double>(static_cast<int64_t>(v[i])))
+      // In range first (NaN is not): only then is the integer cast defined.
+      if (!(v[i] >= s16.lo && v[i] <= s16.hi) || v[i] != static_cast<double>(static_cast<int64_t>(v[i])))
         r.fail(key, "entries must be int16 integers");
       else
         (*out)[i] = static_cast<int16_t>(v[i]);
