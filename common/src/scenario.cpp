@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "paonav/common/noise.h"
 
@@ -124,13 +125,15 @@ void Scenario::generate() {
     phases_.push_back(p);
   };
   auto inPelvis = [&](const Pose& camMarker) { return pelvisCamera * camMarker; };
+  Quat qWP = spec_.qWP;  // changes with each pelvis motion
+  auto addKey = [&](TimeNs at, const Pose& pelvisMarker) { keys_.push_back({at, pelvisMarker, qWP}); };
 
   // Calibration: the hand-held marker in front of the camera, facing it.
   const Quat facing(rotX(kPi));
   const Pose calibBase{facing, Vec3(0.0, 0.0, m.calibrationDistanceM)};
-  keys_.push_back({0, inPelvis(calibBase)});
+  addKey(0, inPelvis(calibBase));
   addPhase("idle", PhaseKind::kIdle, m.idleS, 0);
-  keys_.push_back({t, inPelvis(calibBase)});
+  addKey(t, inPelvis(calibBase));
   std::vector<Quat> calibrationPoses;
   for (int j = 1; j <= m.calibrationPoses; ++j) {
     // Axes cycle through the marker's x, y and z with random perturbation so
@@ -154,26 +157,33 @@ void Scenario::generate() {
     }
     calibrationPoses.push_back(pose.q);
     addPhase("calibration-move-" + std::to_string(j), PhaseKind::kCalibrationMove, m.calibrationMoveS, j);
-    keys_.push_back({t, inPelvis(pose)});
+    addKey(t, inPelvis(pose));
     addPhase("calibration-" + std::to_string(j), PhaseKind::kCalibrationHold, m.calibrationHoldS, j);
-    keys_.push_back({t, inPelvis(pose)});
+    addKey(t, inPelvis(pose));
   }
 
   // Registration device: marker axes = APP axes (R_P_A = I), out of view.
   const Pose regPose{spec_.qRegistrationError, Vec3(0.0, 0.25, 0.10)};
   addPhase("transfer-registration", PhaseKind::kTransfer, m.transferS, 0);
-  keys_.push_back({t, regPose});
+  addKey(t, regPose);
   addPhase("registration", PhaseKind::kRegistration, m.registrationS, 0);
-  keys_.push_back({t, regPose});
+  addKey(t, regPose);
+  if (m.waitBeforeT0S > 0) {
+    // Put down still, out of view, until the fragment is free.
+    const Pose put{regPose.q, regPose.t + Vec3(0.0, 0.05, 0.0)};
+    addPhase("wait-before-t0", PhaseKind::kTransfer, m.waitBeforeT0S, 0);
+    addKey(t - secToNs(m.waitBeforeT0S) + std::min<TimeNs>(secToNs(1.0), secToNs(m.waitBeforeT0S) / 2), put);
+    addKey(t, put);
+  }
 
   // Marker on the fragment, tilted from frontal about an in-plane axis.
   const Vec3 tiltAxis = Vec3(1.0, 0.5, 0.0).normalized();
   const Pose camMarker0{facing * expQuat(tiltAxis * deg2rad(m.markerTiltDeg)), Vec3(0.01, -0.005, m.markerDistanceM)};
   const Pose native = inPelvis(camMarker0);
   addPhase("transfer-fragment", PhaseKind::kTransfer, m.transferS, 0);
-  keys_.push_back({t, native});
+  addKey(t, native);
   addPhase("attach", PhaseKind::kAttach, m.attachS, 0);
-  keys_.push_back({t, native});
+  addKey(t, native);
 
   // Reorientations about the acetabular centre, each from the native pose.
   const Vec3 pivotP = native.apply(Vec3(0.0, -0.01, -m.pivotOffsetM));
@@ -186,25 +196,61 @@ void Scenario::generate() {
       pose = {(dR * native.q).normalized(), pivotP + dR * (native.t - pivotP)};
       if (trackable(cam, pelvisCamera.inverse() * pose, spec_.marker.sizeM, 60.0) || attempt > 50) break;
     }
+    if (m.pelvisMotionDeg > 0) {
+      const Vec3 turn = gaussian3(seed, kStreamScenarioMotion + 3, static_cast<uint64_t>(k)) * deg2rad(m.pelvisMotionDeg);
+      qWP = (qWP * expQuat(turn)).normalized();
+    }
     addPhase("reorient-move-" + std::to_string(k), PhaseKind::kReorientMove, m.reorientMoveS, k);
-    keys_.push_back({t, pose});
+    addKey(t, pose);
     addPhase("reorient-" + std::to_string(k), PhaseKind::kReorientHold, m.reorientHoldS, k);
-    keys_.push_back({t, pose});
+    addKey(t, pose);
   }
   addPhase("end", PhaseKind::kIdle, m.endS, 0);
-  keys_.push_back({t, keys_.back().pelvisMarker});
+  addKey(t, keys_.back().pelvisMarker);
   duration_ = t;
+
+  // Heading the gyro integrates: the world-vertical component of the
+  // angular rate, summed on the IMU's sample grid (midpoint rule).
+  const TimeNs period = std::max<TimeNs>(1, std::llround(1e9 / std::max(1.0, spec_.imu.rateHz)));
+  verticalStart_ = -secToNs(1.0);
+  verticalRotation_.assign(1, 0.0);
+  auto qWIAt = [&](TimeNs at) {
+    const auto [pm, wp] = keyAt(at);
+    return Quat((wp * pm.q * spec_.qAI).normalized());
+  };
+  Quat prev = qWIAt(verticalStart_);
+  for (TimeNs at = verticalStart_ + period; at <= duration_ + secToNs(2.0); at += period) {
+    const Quat next = qWIAt(at);
+    const Vec3 dW = prev * logQuat(prev.conjugate() * alignSign(next, prev));  // rotation vector in W
+    verticalRotation_.push_back(verticalRotation_.back() + dW.z());
+    prev = next;
+  }
 }
 
-Pose Scenario::pelvisMarkerAt(TimeNs t) const {
-  if (t <= keys_.front().t) return keys_.front().pelvisMarker;
-  if (t >= keys_.back().t) return keys_.back().pelvisMarker;
+double Scenario::verticalRotation(TimeNs t) const {
+  if (verticalRotation_.size() < 2) return 0.0;
+  const TimeNs period = std::max<TimeNs>(1, std::llround(1e9 / std::max(1.0, spec_.imu.rateHz)));
+  const double x = static_cast<double>(t - verticalStart_) / static_cast<double>(period);
+  if (x <= 0) return verticalRotation_.front();
+  const size_t i = static_cast<size_t>(x);
+  if (i + 1 >= verticalRotation_.size()) return verticalRotation_.back();
+  const double f = x - static_cast<double>(i);
+  const double atZero = verticalRotation_[static_cast<size_t>(-verticalStart_ / period)];
+  return verticalRotation_[i] * (1 - f) + verticalRotation_[i + 1] * f - atZero;
+}
+
+std::pair<Pose, Quat> Scenario::keyAt(TimeNs t) const {
+  if (t <= keys_.front().t) return {keys_.front().pelvisMarker, keys_.front().qWP};
+  if (t >= keys_.back().t) return {keys_.back().pelvisMarker, keys_.back().qWP};
   auto it = std::upper_bound(keys_.begin(), keys_.end(), t, [](TimeNs v, const Key& k) { return v < k.t; });
   const Key& b = *it;
   const Key& a = *(it - 1);
   const double tau = b.t == a.t ? 1.0 : static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
-  return interpolate(a.pelvisMarker, b.pelvisMarker, minimumJerk(tau));
+  const double s = minimumJerk(tau);
+  return {interpolate(a.pelvisMarker, b.pelvisMarker, s), a.qWP.slerp(s, alignSign(b.qWP, a.qWP)).normalized()};
 }
+
+Quat Scenario::pelvisInWorld(TimeNs t) const { return keyAt(t).second; }
 
 const Phase* Scenario::phaseAt(TimeNs t) const {
   if (phases_.empty()) return nullptr;
@@ -244,22 +290,30 @@ double Scenario::occludedFraction(TimeNs t) const {
 GroundTruth Scenario::truth(TimeNs t) const {
   GroundTruth g;
   g.t = t;
-  g.pelvisMarker = pelvisMarkerAt(t);
+  Quat qWP;
+  std::tie(g.pelvisMarker, qWP) = keyAt(t);
   g.cameraMarker = spec_.camInPelvis.inverse() * g.pelvisMarker;
-  g.qWI = (spec_.qWP * g.pelvisMarker.q * spec_.qAI).normalized();
+  g.qWI = (qWP * g.pelvisMarker.q * spec_.qAI).normalized();
   const double yaw = deg2rad(spec_.imu.yawOffsetDeg + spec_.imu.yawDriftDegPerMin * nsToSec(t) / 60.0);
   g.qRW = Quat(rotZ(-yaw));
   g.qRI = (g.qRW * g.qWI).normalized();
   // Angular rate from a central difference of R_W_I, expressed in I.
   constexpr TimeNs kDt = 1'000'000;
-  const Quat a = (spec_.qWP * pelvisMarkerAt(t - kDt).q * spec_.qAI).normalized();
-  const Quat b = (spec_.qWP * pelvisMarkerAt(t + kDt).q * spec_.qAI).normalized();
+  auto qWIAt = [&](TimeNs at) {
+    const auto [pm, wp] = keyAt(at);
+    return Quat((wp * pm.q * spec_.qAI).normalized());
+  };
+  const Quat a = qWIAt(t - kDt);
+  const Quat b = qWIAt(t + kDt);
   g.angularRateI = logQuat(a.conjugate() * alignSign(b, a)) / nsToSec(2 * kDt);
   g.gravityI = g.qWI.conjugate() * Vec3(0, 0, kGravity);
   // Linear acceleration: second central difference of the marker's position
   // in W (5 ms step: smooth over the trajectory, exact for its polynomials).
   constexpr TimeNs kDa = 5'000'000;
-  auto posW = [&](TimeNs at) { return Vec3(spec_.qWP * pelvisMarkerAt(at).t); };
+  auto posW = [&](TimeNs at) {
+    const auto [pm, wp] = keyAt(at);
+    return Vec3(wp * pm.t);
+  };
   const double da = nsToSec(kDa);
   const Vec3 accW = (posW(t + kDa) - 2.0 * posW(t) + posW(t - kDa)) / (da * da);
   g.linearAccelI = g.qWI.conjugate() * accW;
@@ -284,17 +338,25 @@ ImuReading Scenario::imuReading(TimeNs t) const {
   r.index = index;
   r.t = index * period;
   const GroundTruth g = truth(r.t - msToNs(m.latencyMs));
-  // The tilt bias is a fixed error of the fusion's gravity estimate: a small
-  // rotation of the reference frame about a horizontal axis.
-  const Vec3 tiltAxis = unitVector(spec_.seed, 77).cwiseProduct(Vec3(1, 1, 0)).normalized();
-  const Quat tilt = expQuat(tiltAxis * deg2rad(m.tiltBiasDeg));
+  // The fusion's gravity estimate is the accelerometer's, offset by a
+  // residual bias fixed in I: its "up" is off by the angle between the two,
+  // which depends on how I is oriented. The fused R_R_I maps the biased up
+  // onto the vertical, so it is the truth times the rotation taking the
+  // biased up onto the true one (in I).
+  const Vec3 upI = g.gravityI.normalized();
+  const Vec3 biasI = unitVector(spec_.seed, 77) * (kGravity * std::tan(deg2rad(m.tiltBiasDeg)));
+  const Vec3 biasedUpI = (g.gravityI + biasI).normalized();
+  const Quat tiltI = Quat::FromTwoVectors(biasedUpI, upI);
+  // Heading: IMUPLUS integrates the gyro about the vertical, so a scale error
+  // turns the heading by that fraction of the vertical rotation so far.
+  const Quat headingR(Eigen::AngleAxisd(m.gyroScaleError * verticalRotation(r.t - msToNs(m.latencyMs)), Vec3::UnitZ()));
   const Vec3 noise = gaussian3(spec_.seed, kStreamImuOrientation, static_cast<uint64_t>(index)) * deg2rad(m.orientationNoiseDeg);
-  r.qRI = (tilt * g.qRW * g.qWI * expQuat(noise)).normalized();
+  r.qRI = (headingR * g.qRW * g.qWI * tiltI * expQuat(noise)).normalized();
   // Heading drift also shows in the gyro as a tiny rate about gravity; it is
   // below the noise and left out. The bias is constant in I.
   const Vec3 bias = unitVector(spec_.seed, 78) * deg2rad(m.gyroBiasDps);
   r.angularRateI = g.angularRateI + bias + gaussian3(spec_.seed, kStreamImuGyro, static_cast<uint64_t>(index)) * deg2rad(m.gyroNoiseDps);
-  r.gravityI = g.gravityI + gaussian3(spec_.seed, kStreamImuGravity, static_cast<uint64_t>(index)) * 0.01;
+  r.gravityI = biasedUpI * kGravity + gaussian3(spec_.seed, kStreamImuGravity, static_cast<uint64_t>(index)) * 0.01;
   r.linearAccelI = g.linearAccelI + gaussian3(spec_.seed, kStreamImuLinearAccel, static_cast<uint64_t>(index)) * m.accelNoiseMps2;
   r.magneticFieldI = g.magneticFieldI + gaussian3(spec_.seed, kStreamImuMagnetic, static_cast<uint64_t>(index)) * m.magNoiseUt;
   return r;

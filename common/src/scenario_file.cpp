@@ -64,11 +64,19 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   if (auto d = arucoDictionaryId(s.marker.dictionary); !d) r.fail("marker.dictionary", d.error().message);
   s.marker.id = static_cast<int>(r.integer("marker.id", s.marker.id, {0, 1000}));
   s.marker.sizeM = r.number("marker.size_m", s.marker.sizeM, {0.005, 0.5});
+  s.marker.printScale = r.number("marker.print_scale", s.marker.printScale, {0.8, 1.2});
+  for (int i = 0; i < 4; ++i) {
+    const std::string key = "marker.corner_error_mm_" + std::to_string(i);
+    const Vec3 mm = s.marker.cornerErrorM[static_cast<size_t>(i)] * 1000.0;
+    const auto v = r.numbers(key, {mm.x(), mm.y(), mm.z()}, 3);
+    s.marker.cornerErrorM[static_cast<size_t>(i)] = Vec3(v[0], v[1], v[2]) / 1000.0;
+  }
 
   ImuModel& imu = s.imu;
   imu.rateHz = r.number("imu.rate_hz", imu.rateHz, {1, 1000});
   imu.orientationNoiseDeg = r.number("imu.orientation_noise_deg", imu.orientationNoiseDeg, {0, 10});
   imu.tiltBiasDeg = r.number("imu.tilt_bias_deg", imu.tiltBiasDeg, {0, 10});
+  imu.gyroScaleError = r.number("imu.gyro_scale_error", imu.gyroScaleError, {-0.2, 0.2});
   imu.yawOffsetDeg = r.number("imu.yaw_offset_deg", imu.yawOffsetDeg, {-360, 360});
   imu.yawDriftDegPerMin = r.number("imu.yaw_drift_deg_per_min", imu.yawDriftDegPerMin, {-60, 60});
   imu.gyroNoiseDps = r.number("imu.gyro_noise_dps", imu.gyroNoiseDps, {0, 10});
@@ -95,6 +103,8 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   cam.exposureUs = r.number("camera.exposure_us", cam.exposureUs, {1, 1e6});
   cam.analogueGain = r.number("camera.analogue_gain", cam.analogueGain, {1, 64});
   cam.brightness = r.number("camera.brightness", cam.brightness, {0.05, 4});
+  cam.lineTimeUs = r.number("camera.line_time_us", cam.lineTimeUs, {0, 1000});
+  cam.motionBlur = r.boolean("camera.motion_blur", cam.motionBlur);
   cam.paperGray = r.number("camera.paper_gray", cam.paperGray, {0, 255});
   cam.inkGray = r.number("camera.ink_gray", cam.inkGray, {0, 255});
 
@@ -114,6 +124,8 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   m.calibrationDistanceM = r.number("motion.calibration_distance_m", m.calibrationDistanceM, {0.05, 3});
   m.transferS = r.number("motion.transfer_s", m.transferS, {0.05, 600});
   m.registrationS = r.number("motion.registration_s", m.registrationS, {0.1, 600});
+  m.waitBeforeT0S = r.number("motion.wait_before_t0_s", m.waitBeforeT0S, {0, 7200});
+  m.pelvisMotionDeg = r.number("motion.pelvis_motion_deg", m.pelvisMotionDeg, {0, 20});
   m.attachS = r.number("motion.attach_s", m.attachS, {0.1, 600});
   m.reorientations = static_cast<int>(r.integer("motion.reorientations", m.reorientations, {0, 1000}));
   m.reorientMoveS = r.number("motion.reorient_move_s", m.reorientMoveS, {0.05, 60});

@@ -68,9 +68,11 @@ TEST(Scenario, ImuNoiseAndDriftHaveTheConfiguredSize) {
     ++n;
   }
   const double rmsDeg = rad2deg(std::sqrt(sum2 / n));
-  // Noise (3 axes) plus the tilt bias.
+  // Noise (3 axes) plus the tilt bias, at most the configured tilt: the
+  // accelerometer offset tilts by its part across gravity.
   const double expected = std::hypot(m.orientationNoiseDeg * std::sqrt(3.0), m.tiltBiasDeg);
-  EXPECT_NEAR(rmsDeg, expected, 0.3 * expected);
+  EXPECT_LT(rmsDeg, 1.3 * expected);
+  EXPECT_GT(rmsDeg, 0.7 * m.orientationNoiseDeg * std::sqrt(3.0));
   // Yaw drift: R_R_W turns about gravity at the configured rate.
   const GroundTruth g0 = sc.truth(0), g1 = sc.truth(secToNs(60.0));
   EXPECT_NEAR(rad2deg(angleBetween(g0.qRW, g1.qRW)), std::abs(m.yawDriftDegPerMin), 1e-6);
@@ -210,5 +212,91 @@ TEST(ArucoDictionary, NamesMapToOpenCvValuesAndUnknownNamesAreRefused) {
   ASSERT_FALSE(sc.ok());
   EXPECT_NE(sc.error().message.find("marker.dictionary"), std::string::npos) << sc.error().message;
 }
+
+// A quiet IMU (no noise, drift, latency): only the error under test remains.
+ScenarioSpec quietImu() {
+  ScenarioSpec s = Scenario::builtIn().spec();
+  s.imu.orientationNoiseDeg = 0;
+  s.imu.tiltBiasDeg = 0;
+  s.imu.yawDriftDegPerMin = 0;
+  s.imu.latencyMs = 0;
+  return s;
+}
+
+// The issue-15 failure: a tilt bias that rotates the reference frame cancels
+// in every relative rotation (calibration, registration to t0). Fixed in the
+// body frame, it changes the relative rotation between two orientations.
+TEST(Scenario, TiltBiasIsFixedInTheBodyAndDoesNotCancel) {
+  ScenarioSpec s = quietImu();
+  s.imu.tiltBiasDeg = 5.0;
+  const Scenario biased = *Scenario::fromSpec(s);
+  const Scenario clean = *Scenario::fromSpec(quietImu());
+  const Phase* a = clean.findPhase("calibration-1");
+  const Phase* b = clean.findPhase("calibration-2");
+  ASSERT_TRUE(a && b);
+  auto relative = [](const Scenario& sc, TimeNs ta, TimeNs tb) {
+    return Quat(sc.imuReading(ta).qRI.conjugate() * sc.imuReading(tb).qRI);
+  };
+  const double differs = rad2deg(angleBetween(relative(biased, a->mid(), b->mid()), relative(clean, a->mid(), b->mid())));
+  EXPECT_GT(differs, 0.5);
+  // At each orientation the error is the angle between true and biased "up"
+  // in I, no more than the configured tilt.
+  for (const Phase* p : {a, b}) {
+    const double err = rad2deg(angleBetween(biased.imuReading(p->mid()).qRI, clean.imuReading(p->mid()).qRI));
+    EXPECT_LE(err, 5.0 + 1e-9) << p->name;
+    EXPECT_GT(err, 0.0) << p->name;
+  }
+}
+
+// IMUPLUS heading comes from the gyro: a scale error turns it by that fraction
+// of the rotation about the vertical, integrated here independently.
+TEST(Scenario, GyroScaleErrorTurnsTheHeadingByThatFractionOfTheVerticalRotation) {
+  ScenarioSpec s = quietImu();
+  s.imu.gyroScaleError = 0.02;
+  const Scenario scaled = *Scenario::fromSpec(s);
+  const Scenario clean = *Scenario::fromSpec(quietImu());
+  const TimeNs end = clean.findPhase("calibration-6")->mid();
+  double vertical = 0;
+  Quat prev = clean.truth(0).qWI;
+  for (TimeNs t = msToNs(1); t <= end; t += msToNs(1)) {
+    const Quat q = clean.truth(t).qWI;
+    vertical += (prev * logQuat(prev.conjugate() * alignSign(q, prev))).z();
+    prev = q;
+  }
+  ASSERT_GT(std::abs(vertical), deg2rad(10.0));  // the calibration poses turn about the vertical
+  const Quat err = scaled.imuReading(end).qRI * clean.imuReading(end).qRI.conjugate();  // in R
+  const Vec3 v = logQuat(err);
+  EXPECT_NEAR(v.z(), 0.02 * vertical, 0.002 * std::abs(vertical) + 1e-4);
+  EXPECT_LT(std::hypot(v.x(), v.y()), 1e-6);  // tilt is held by the accelerometer
+}
+
+TEST(Scenario, WaitBeforeT0KeepsTheMarkerStillAndOutOfView) {
+  ScenarioSpec s = Scenario::builtIn().spec();
+  s.motion.waitBeforeT0S = 300;
+  const Scenario sc = *Scenario::fromSpec(s);
+  const Phase* w = sc.findPhase("wait-before-t0");
+  ASSERT_NE(w, nullptr);
+  EXPECT_EQ(w->end - w->start, secToNs(300.0));
+  EXPECT_EQ(sc.findPhase("registration")->end, w->start);
+  EXPECT_EQ(sc.occludedFraction(w->mid()), 1.0);
+  EXPECT_LT(sc.truth(w->mid()).angularRateI.norm(), 1e-9);
+  EXPECT_NEAR(nsToSec(sc.duration() - Scenario::builtIn().duration()), 300.0, 1e-6);
+}
+
+// The camera rides on the pelvis: pelvis motion leaves the camera's view of
+// the marker as it was and shows only in the IMU.
+TEST(Scenario, PelvisMotionMovesTheImuNotTheCameraView) {
+  ScenarioSpec s = quietImu();
+  s.motion.pelvisMotionDeg = 1.0;
+  const Scenario moving = *Scenario::fromSpec(s);
+  const Scenario still = *Scenario::fromSpec(quietImu());
+  const TimeNs t = still.findPhase("reorient-3")->mid();
+  EXPECT_LT(angleBetween(moving.truth(t).cameraMarker.q, still.truth(t).cameraMarker.q), 1e-12);
+  const double turned = rad2deg(angleBetween(moving.pelvisInWorld(t), still.pelvisInWorld(t)));
+  EXPECT_GT(turned, 0.3);
+  EXPECT_NEAR(rad2deg(angleBetween(moving.truth(t).qWI, still.truth(t).qWI)), turned, 1e-6);
+  EXPECT_LT(angleBetween(moving.pelvisInWorld(still.trackingStart()), s.qWP), 1e-12);
+}
+
 }  // namespace
 }  // namespace paonav

@@ -14,6 +14,7 @@
 // (gravity aligned, yaw drifting), P anterior pelvic plane, W world (z up,
 // gravity = -z; the operating table).
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -51,13 +52,28 @@ struct Phase {
 struct MarkerSpec {
   std::string dictionary = "DICT_4X4_50";  // an OpenCV predefined dictionary name
   int id = 7;
-  double sizeM = 0.035;                    // black square side, metres
+  double sizeM = 0.035;                    // black square side, metres (what the host is told)
+  // The print is not perfect: the black square is printed at sizeM * printScale
+  // (printer scaling, paper shrink), and each corner (aruco order TL, TR, BR,
+  // BL) sits cornerErrorM off its place, in A: x, y in the printed face
+  // (print and cutting error), z out of it (the print is not flat on its
+  // backing). The renderer draws the marker through these corners.
+  double printScale = 1.0;
+  std::array<Vec3, 4> cornerErrorM{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
 struct ImuModel {
   double rateHz = 100.0;            // BNO055 fusion output rate
   double orientationNoiseDeg = 0.05;// white noise of the fused quaternion, 1 sigma per axis
-  double tiltBiasDeg = 0.1;         // constant roll/pitch error of the fusion (accelerometer offset)
+  // Roll/pitch error of the fusion from a residual accelerometer offset. The
+  // offset is fixed in the body frame I (a seeded direction, magnitude
+  // g * tan(tiltBiasDeg)), so the tilt error it causes depends on the
+  // orientation: it does not cancel between calibration, registration and t0.
+  double tiltBiasDeg = 0.1;
+  // Gyro scale-factor error (fraction, signed): IMUPLUS integrates heading
+  // from the gyro, so the heading error is this times the rotation about the
+  // vertical since the fusion started. Tilt is held by the accelerometer.
+  double gyroScaleError = 0.0;
   double yawOffsetDeg = 37.0;       // heading of R relative to W at time 0 (arbitrary in IMUPLUS)
   double yawDriftDegPerMin = 0.5;   // IMUPLUS heading drift
   double gyroNoiseDps = 0.1;        // angular-rate white noise, deg/s, 1 sigma
@@ -85,6 +101,12 @@ struct CameraSimModel {
   double exposureUs = 8000.0;
   double analogueGain = 2.0;
   double brightness = 1.0;          // scales the whole image (exposure)
+  // Rolling shutter: row v is exposed lineTimeUs * (v - height / 2) after the
+  // frame's time (0: global shutter). At the native size; scaled with rows.
+  double lineTimeUs = 0.0;
+  // Motion blur: the image integrates the marker's motion over the exposure
+  // (exposureUs) instead of freezing it at the frame time.
+  bool motionBlur = false;
   double paperGray = 235.0;         // gray level of the marker's white
   double inkGray = 25.0;            // gray level of the marker's black
 };
@@ -130,6 +152,14 @@ struct MotionSpec {
   double calibrationDistanceM = 0.20;
   double transferS = 2.0;
   double registrationS = 5.0;
+  // Registration to t0: the marker lies still, out of view, this long after
+  // the registration (the osteotomy; minutes in an operation), before it is
+  // carried to the fragment. 0: carried at once.
+  double waitBeforeT0S = 0.0;
+  // The pelvis is not fixed on the table: in each reorientation move it turns
+  // by a random rotation of this size (1 sigma per axis, degrees) and stays
+  // there. The camera moves with it; the marker's IMU sees it.
+  double pelvisMotionDeg = 0.0;
   double attachS = 4.0;
   int reorientations = 20;
   double reorientMoveS = 1.5;
@@ -205,6 +235,8 @@ class Scenario {
   std::vector<const Phase*> phasesOfKind(PhaseKind kind) const;
 
   GroundTruth truth(TimeNs t) const;
+  // R_W_P at t: spec().qWP until the first pelvis motion.
+  Quat pelvisInWorld(TimeNs t) const;
   ImuReading imuReading(TimeNs t) const;
   double occludedFraction(TimeNs t) const;
   // t0: the middle of the attach phase, when tracking is started.
@@ -220,13 +252,21 @@ class Scenario {
   struct Key {
     TimeNs t;
     Pose pelvisMarker;  // T_P_A
+    Quat qWP;           // R_W_P
   };
-  Pose pelvisMarkerAt(TimeNs t) const;
+  // The two interpolated together (the same minimum-jerk profile).
+  std::pair<Pose, Quat> keyAt(TimeNs t) const;
+  Pose pelvisMarkerAt(TimeNs t) const { return keyAt(t).first; }
+  // Rotation about the world vertical integrated since time 0, radians (the
+  // heading a gyro scale error multiplies), on the IMU's sample grid.
+  double verticalRotation(TimeNs t) const;
   void generate();
 
   ScenarioSpec spec_;
   std::vector<Phase> phases_;
   std::vector<Key> keys_;
+  std::vector<double> verticalRotation_;  // per IMU period from verticalStart_
+  TimeNs verticalStart_ = 0;
   TimeNs duration_ = 0;
 };
 
