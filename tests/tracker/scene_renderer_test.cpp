@@ -287,3 +287,98 @@ TEST(SceneRendererTest, MarkerIsAbsentWhileOnTheRegistrationDevice) {
 
 }  // namespace
 }  // namespace paonav::tracker::sim
+
+namespace paonav::tracker::sim {
+namespace {
+
+// A print error moves what the detector sees: the corners are drawn where the
+// printed corners are, not where the host's model of the marker puts them.
+TEST(SceneRendererTest, PrintedCornerErrorsMoveTheDetectedCorners) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.marker.printScale = 1.02;
+  spec.marker.cornerErrorM = {Vec3(0.0004, 0, 0), Vec3(0, -0.0003, 0.0005), Vec3::Zero(), Vec3(-0.0002, 0.0002, -0.0004)};
+  const Scenario printed = *Scenario::fromSpec(spec);
+  const Scenario perfect = Scenario::builtIn();
+  auto a = SceneRenderer::create(printed, 1280, 720);
+  auto b = SceneRenderer::create(perfect, 1280, 720);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const TimeNs t0 = perfect.trackingStart();
+  const RenderedFrame fa = a->render(t0, 5), fb = b->render(t0, 5);
+  const GroundTruth g = perfect.truth(t0);
+  const auto nominal = markerCorners(spec.marker.sizeM);
+  const Detection d = detect(fa.image, spec.marker.dictionary, spec.marker.id);
+  ASSERT_TRUE(d.found);
+  double moved = 0;
+  for (size_t k = 0; k < 4; ++k) {
+    // The frame reports the printed corner's projection, and the detector agrees.
+    const Vec3 c = g.cameraMarker.apply(nominal[k] * spec.marker.printScale + spec.marker.cornerErrorM[k]);
+    const Eigen::Vector2d expected = *a->intrinsics().project(c);
+    EXPECT_LT((fa.corners[k] - expected).norm(), 1e-6);
+    EXPECT_LT(std::hypot(d.corners[k].x - expected.x(), d.corners[k].y - expected.y()), 0.35) << k;
+    moved = std::max(moved, (fa.corners[k] - fb.corners[k]).norm());
+  }
+  EXPECT_GT(moved, 1.0);  // a 2 % larger print at 16 cm: well over a pixel
+}
+
+// Rolling shutter: while the marker moves, each corner is seen when its row
+// is exposed; held still, the frame equals the global-shutter one.
+TEST(SceneRendererTest, RollingShutterShiftsCornersOnlyWhileMoving) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.lineTimeUs = 30.0;
+  const Scenario rolling = *Scenario::fromSpec(spec);
+  const Scenario global = Scenario::builtIn();
+  auto a = SceneRenderer::create(rolling, 1280, 720);
+  auto b = SceneRenderer::create(global, 1280, 720);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const Phase* move = global.findPhase("reorient-move-2");
+  const Phase* hold = global.findPhase("reorient-2");
+  ASSERT_TRUE(move && hold);
+  double movingShift = 0, stillShift = 0;
+  const RenderedFrame ma = a->render(move->mid(), 1), mb = b->render(move->mid(), 1);
+  const RenderedFrame ha = a->render(hold->mid(), 1), hb = b->render(hold->mid(), 1);
+  for (size_t k = 0; k < 4; ++k) {
+    movingShift = std::max(movingShift, (ma.corners[k] - mb.corners[k]).norm());
+    stillShift = std::max(stillShift, (ha.corners[k] - hb.corners[k]).norm());
+    // A corner's shift is the motion over its row's delay from the frame time.
+    const double rowDelayS = 30e-6 * (mb.corners[k].y() - 360.0);
+    const auto later = global.truth(move->mid() + secToNs(rowDelayS));
+    const auto nominal = markerCorners(spec.marker.sizeM);
+    const Eigen::Vector2d expected = *b->intrinsics().project(later.cameraMarker.apply(nominal[k]));
+    EXPECT_LT((ma.corners[k] - expected).norm(), 0.05) << k;
+  }
+  EXPECT_GT(movingShift, 0.2);
+  EXPECT_LT(stillShift, 1e-6);
+}
+
+// Motion blur: a moving marker's frame is the exposure's average, so it is
+// smoother than the frozen frame; a still marker renders the same either way.
+TEST(SceneRendererTest, MotionBlurSmearsOnlyAMovingMarker) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.motionBlur = true;
+  spec.camera.exposureUs = 16000;
+  spec.motion.reorientMoveS = 0.3;  // a quick move: pixels of motion in one exposure
+  spec.camera.pixelNoiseSigma = 0;
+  ScenarioSpec sharpSpec = spec;
+  sharpSpec.camera.motionBlur = false;
+  auto a = SceneRenderer::create(*Scenario::fromSpec(spec), 640, 360);
+  auto b = SceneRenderer::create(*Scenario::fromSpec(sharpSpec), 640, 360);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const Scenario& sc = a->scenario();
+  const Phase* move = sc.findPhase("reorient-move-2");
+  const Phase* hold = sc.findPhase("reorient-2");
+  const RenderedFrame ma = a->render(move->mid(), 3), mb = b->render(move->mid(), 3);
+  std::vector<cv::Point> quad;
+  for (const auto& c : mb.corners) quad.emplace_back(static_cast<int>(c.x()), static_cast<int>(c.y()));
+  const cv::Rect box = cv::boundingRect(quad);
+  auto sharpness = [&](const cv::Mat& m) {
+    cv::Mat lap;
+    cv::Laplacian(m(box), lap, CV_64F);
+    return cv::norm(lap);
+  };
+  EXPECT_LT(sharpness(ma.image), 0.95 * sharpness(mb.image));
+  const RenderedFrame ha = a->render(hold->mid(), 3), hb = b->render(hold->mid(), 3);
+  EXPECT_EQ(cv::norm(ha.image, hb.image, cv::NORM_INF), 0.0);
+}
+
+}  // namespace
+}  // namespace paonav::tracker::sim

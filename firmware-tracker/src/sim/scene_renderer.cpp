@@ -5,6 +5,8 @@
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -61,9 +63,29 @@ Eigen::Vector2d undistortNormalised(const CameraIntrinsics& k, double u, double 
 
 cv::Rect clipRect(const cv::Rect& r, const cv::Size& size) { return r & cv::Rect(0, 0, size.width, size.height); }
 
-// Projects a marker-plane point (a, b, 0) in A to distorted pixels.
-std::optional<Eigen::Vector2d> projectPlane(const CameraIntrinsics& k, const Pose& tCA, double a, double b) {
-  return k.project(tCA.apply(Vec3(a, b, 0.0)));
+// Projects a marker-plane point (a, b) to distorted pixels through the
+// plane-to-ray homography.
+std::optional<Eigen::Vector2d> projectPlane(const CameraIntrinsics& k, const Mat3& planeToRays, double a, double b) {
+  return k.project(planeToRays * Vec3(a, b, 1.0));
+}
+
+// The homography taking the four plane points to the four rays (direct
+// linear transform, exact for four points in general position), scaled so
+// that the centre maps in front of the camera.
+Mat3 homographyFromCorners(const std::array<Eigen::Vector2d, 4>& plane, const std::array<Vec3, 4>& raysC) {
+  Eigen::Matrix<double, 8, 9> a = Eigen::Matrix<double, 8, 9>::Zero();
+  for (int i = 0; i < 4; ++i) {
+    const double x = plane[i].x(), y = plane[i].y();
+    const double u = raysC[i].x() / raysC[i].z(), v = raysC[i].y() / raysC[i].z();
+    a.row(2 * i) << x, y, 1, 0, 0, 0, -u * x, -u * y, -u;
+    a.row(2 * i + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y, -v;
+  }
+  Eigen::JacobiSVD<Eigen::Matrix<double, 8, 9>> svd(a, Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
+  Mat3 m;
+  m << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
+  if (m(2, 2) < 0) m = -m;
+  return m;
 }
 
 }  // namespace
@@ -254,14 +276,8 @@ void SceneRenderer::addNoise(cv::Mat& image, double sigma, uint64_t frameIndex) 
   cv::subtract(image, noiseNeg_[which](roi), image);
 }
 
-void SceneRenderer::drawMarker(const Pose& tCA, const cv::Rect& box, const TextureLevel& level) {
-  // Homography from the marker plane (a, b) to normalised rays: x ~ [r1 r2 t](a, b, 1).
-  const Mat3 r = tCA.q.toRotationMatrix();
-  Mat3 hPlane;
-  hPlane.col(0) = r.col(0);
-  hPlane.col(1) = r.col(1);
-  hPlane.col(2) = tCA.t;
-  // Then marker plane to texture coordinates (texel centres at integers, row 0 at +y).
+void SceneRenderer::drawMarker(const Mat3& hPlane, const cv::Rect& box, const TextureLevel& level) {
+  // Marker plane to texture coordinates (texel centres at integers, row 0 at +y).
   const double e = textureHalfExtentM_, tx = level.texelM;
   Mat3 toTexture;
   toTexture << 1 / tx, 0, e / tx - 0.5, 0, -1 / tx, e / tx - 0.5, 0, 0, 1;
@@ -326,6 +342,7 @@ std::vector<cv::Point> SceneRenderer::occluderPolygon(const Pose& tCA, double fr
   std::vector<cv::Point> poly;
   poly.reserve(uv.size());
   constexpr int kShift = 4;  // fillPoly sub-pixel bits
+  const Mat3 planeToRays = placementOf(tCA).planeToRays;
   for (const auto& [in, along] : uv) {
     double a = 0, b = 0;
     switch (side) {
@@ -334,7 +351,7 @@ std::vector<cv::Point> SceneRenderer::occluderPolygon(const Pose& tCA, double fr
       case OcclusionSide::kTop: a = along; b = -in; break;
       case OcclusionSide::kBottom: a = along; b = in; break;
     }
-    const auto px = projectPlane(intrinsics_, tCA, a, b);
+    const auto px = projectPlane(intrinsics_, planeToRays, a, b);
     if (!px) return {};
     poly.emplace_back(static_cast<int>(std::lround((px->x()) * (1 << kShift))),
                       static_cast<int>(std::lround((px->y()) * (1 << kShift))));
@@ -342,8 +359,52 @@ std::vector<cv::Point> SceneRenderer::occluderPolygon(const Pose& tCA, double fr
   return poly;
 }
 
+SceneRenderer::Placement SceneRenderer::placementOf(const Pose& tCA) const {
+  // A perfect print: x ~ [r1 r2 t](a, b, 1).
+  Placement p;
+  p.cameraMarker = tCA;
+  const Mat3 r = tCA.q.toRotationMatrix();
+  p.planeToRays.col(0) = r.col(0);
+  p.planeToRays.col(1) = r.col(1);
+  p.planeToRays.col(2) = tCA.t;
+  const auto corners = markerCorners(markerSideM_);
+  for (size_t i = 0; i < 4; ++i) p.cornersC[i] = tCA.apply(corners[i]);
+  return p;
+}
+
+SceneRenderer::Placement SceneRenderer::placementAt(TimeNs t) const {
+  const MarkerSpec& m = scenario_.spec().marker;
+  const CameraSimModel& cam = scenario_.spec().camera;
+  const auto nominal = markerCorners(markerSideM_);
+  Placement p = placementOf(scenario_.truth(t).cameraMarker);
+  const bool perfect = m.printScale == 1.0 && cam.lineTimeUs <= 0.0 &&
+                       std::all_of(m.cornerErrorM.begin(), m.cornerErrorM.end(), [](const Vec3& e) { return e.isZero(); });
+  if (perfect) return p;
+  // Row time at this render size (the line time is given at the native height).
+  const double lineNs = cam.lineTimeUs * 1e3 * cam.intrinsics.height / intrinsics_.height;
+  std::array<Eigen::Vector2d, 4> plane;
+  for (size_t i = 0; i < 4; ++i) {
+    const Vec3 printed = nominal[i] * m.printScale + m.cornerErrorM[i];
+    plane[i] = nominal[i].head<2>();
+    Vec3 c = p.cameraMarker.apply(printed);
+    // The corner is seen when its row is exposed; two fixed-point steps
+    // settle the row to far below a pixel at any plausible motion.
+    for (int it = 0; it < 2 && lineNs > 0; ++it) {
+      const auto px = intrinsics_.project(c);
+      if (!px) break;
+      const TimeNs at = t + static_cast<TimeNs>(std::llround(lineNs * (px->y() - 0.5 * intrinsics_.height)));
+      c = scenario_.truth(at).cameraMarker.apply(printed);
+    }
+    p.cornersC[i] = c;
+  }
+  if (std::all_of(p.cornersC.begin(), p.cornersC.end(), [](const Vec3& c) { return c.z() > 1e-6; }))
+    p.planeToRays = homographyFromCorners(plane, p.cornersC);
+  return p;
+}
+
 RenderedFrame SceneRenderer::render(TimeNs t, uint64_t frameIndex) {
   const GroundTruth g = scenario_.truth(t);
+  const CameraSimModel& cam = scenario_.spec().camera;
   RenderOptions o = nominalOptions();
   o.occludedFraction = g.occludedFraction;
   // Away from the camera's view (carried, or on the registration device).
@@ -355,12 +416,47 @@ RenderedFrame SceneRenderer::render(TimeNs t, uint64_t frameIndex) {
       o.occlusionSide = static_cast<OcclusionSide>(
           hashKey(scenario_.spec().seed, kStreamOcclusionSide, static_cast<uint64_t>(occlusions[i].start)) % 4);
   o.blackout = scenario_.faultActive(FaultKind::kCameraBlackout, t);
-  RenderedFrame f = render(g.cameraMarker, o, frameIndex);
+  const Placement mid = placementAt(t);
+
+  // Motion blur: average sub-exposures spread over the exposure, as many as
+  // keep each step of the corners' motion under half a pixel.
+  int steps = 1;
+  const TimeNs exposure = static_cast<TimeNs>(std::llround(cam.exposureUs * 1e3));
+  if (cam.motionBlur && o.markerPresent && !o.blackout && exposure > 0) {
+    const Placement a = placementAt(t - exposure / 2), b = placementAt(t + exposure / 2);
+    double motionPx = 0;
+    for (size_t i = 0; i < 4; ++i) {
+      const auto pa = intrinsics_.project(a.cornersC[i]), pb = intrinsics_.project(b.cornersC[i]);
+      if (pa && pb) motionPx = std::max(motionPx, (*pa - *pb).norm());
+    }
+    steps = std::clamp(static_cast<int>(std::ceil(motionPx / 0.5)), 1, 8);
+  }
+  RenderedFrame f;
+  if (steps == 1) {
+    f = renderPlaced(mid, o, frameIndex);
+  } else {
+    RenderOptions clean = o;
+    clean.noiseSigma = 0;
+    cv::Mat acc(intrinsics_.height, intrinsics_.width, CV_32F, cv::Scalar(0));
+    for (int k = 0; k < steps; ++k) {
+      const TimeNs at = t - exposure / 2 + exposure * (2 * k + 1) / (2 * steps);
+      const RenderedFrame sub = renderPlaced(placementAt(at), clean, frameIndex);
+      cv::accumulate(sub.image, acc);
+    }
+    f = renderPlaced(mid, clean, frameIndex);  // the frame's metadata and corners: the exposure's middle
+    acc.convertTo(f.image, CV_8U, 1.0 / steps);
+    addNoise(f.image, o.noiseSigma, frameIndex);
+  }
   f.scenarioTime = t;
   return f;
 }
 
 RenderedFrame SceneRenderer::render(const Pose& tCA, const RenderOptions& o, uint64_t frameIndex) {
+  return renderPlaced(placementOf(tCA), o, frameIndex);
+}
+
+RenderedFrame SceneRenderer::renderPlaced(const Placement& placement, const RenderOptions& o, uint64_t frameIndex) {
+  const Pose& tCA = placement.cameraMarker;
   RenderedFrame f;
   f.cameraMarker = tCA;
   f.frameIndex = frameIndex;
@@ -368,12 +464,11 @@ RenderedFrame SceneRenderer::render(const Pose& tCA, const RenderOptions& o, uin
   f.analogueGain = o.analogueGain;
   f.blackout = o.blackout;
   f.occludedFraction = o.markerPresent ? std::clamp(o.occludedFraction, 0.0, 1.0) : 1.0;
-  const auto corners3 = markerCorners(markerSideM_);
   f.cornersInFront = true;
   f.cornersInImage = true;
   double sidePx = 0;
   for (int i = 0; i < 4; ++i) {
-    const auto px = intrinsics_.project(tCA.apply(corners3[i]));
+    const auto px = intrinsics_.project(placement.cornersC[static_cast<size_t>(i)]);
     if (!px) {
       f.cornersInFront = f.cornersInImage = false;
       f.corners[i] = Eigen::Vector2d::Constant(std::nan(""));
@@ -409,7 +504,7 @@ RenderedFrame SceneRenderer::render(const Pose& tCA, const RenderOptions& o, uin
     for (int i = 0; i < kN; ++i) {
       const double s = -e + 2 * e * i / kN;
       for (const auto& [a, b] : {std::pair{s, -e}, std::pair{e, s}, std::pair{-s, e}, std::pair{-e, -s}}) {
-        const auto px = projectPlane(intrinsics_, tCA, a, b);
+        const auto px = projectPlane(intrinsics_, placement.planeToRays, a, b);
         if (!px) {
           anyBehind = true;
           continue;
@@ -424,7 +519,7 @@ RenderedFrame SceneRenderer::render(const Pose& tCA, const RenderOptions& o, uin
     box = clipRect(cv::Rect(box.x - 2, box.y - 2, box.width + 4, box.height + 4), size);
     if (!box.empty()) {
       const double texels = sidePx > 0 ? sidePx : 0.5 * std::max(box.width, box.height);
-      drawMarker(tCA, box, levelFor(texels));
+      drawMarker(placement.planeToRays, box, levelFor(texels));
       dirty = box;
       f.markerDrawn = true;
     }

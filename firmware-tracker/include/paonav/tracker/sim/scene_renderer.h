@@ -89,7 +89,11 @@ class SceneRenderer {
   RenderOptions nominalOptions() const;
 
   // The scene at scenario time t (ns): the true pose T_C_A(t), the scenario's
-  // occlusions (marker absent during transfer/registration) and blackout faults.
+  // occlusions (marker absent during transfer/registration) and blackout
+  // faults, and its camera and print errors: the marker drawn through its
+  // printed corners (print scale, corner and flatness error), each corner at
+  // the time its row is exposed (rolling shutter), and the image averaged
+  // over the exposure while the marker moves (motion blur).
   RenderedFrame render(TimeNs scenarioTime, uint64_t frameIndex);
   // Any pose T_C_A with explicit options; frameIndex picks the noise.
   RenderedFrame render(const Pose& cameraMarker, const RenderOptions& options, uint64_t frameIndex);
@@ -107,8 +111,21 @@ class SceneRenderer {
   Status buildTextures();
   void buildNoiseBank(double sigma);
   const TextureLevel& levelFor(double markerSidePx) const;
+  // Where the marker is drawn: the pose (for the occluder) and the
+  // homography from the texture's marker plane (a, b) to normalised rays,
+  // x ~ planeToRays (a, b, 1), that puts the black square's corners where
+  // they are in the camera.
+  struct Placement {
+    Pose cameraMarker;
+    Mat3 planeToRays = Mat3::Identity();
+    std::array<Vec3, 4> cornersC;  // the black square's corners in C, metres
+  };
+  Placement placementOf(const Pose& cameraMarker) const;
+  // The scenario's marker at t: printed corners, each at its row's time.
+  Placement placementAt(TimeNs t) const;
+  RenderedFrame renderPlaced(const Placement& placement, const RenderOptions& options, uint64_t frameIndex);
   // Composites the marker into scratch_ inside `box`; returns false if nothing was drawn.
-  void drawMarker(const Pose& cameraMarker, const cv::Rect& box, const TextureLevel& level);
+  void drawMarker(const Mat3& planeToRays, const cv::Rect& box, const TextureLevel& level);
   // Fills the occluder polygon into scratch_; returns its image polygon's bounds.
   std::vector<cv::Point> occluderPolygon(const Pose& cameraMarker, double fraction,
                                          OcclusionSide side) const;
