@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "paonav/validate/report.h"
+#include "paonav/validate/imu_source.h"
 #include "paonav/validate/runner.h"
 
 namespace paonav::validate {
@@ -76,6 +79,84 @@ seed = 11
     EXPECT_LT(std::abs(m.measured.inclinationDeg - m.truth.inclinationDeg), 1.0) << m.reorientation;
     EXPECT_LT(std::abs(m.measured.anteversionDeg - m.truth.anteversionDeg), 1.0) << m.reorientation;
   }
+}
+
+
+Study tinyStudy(double tiltDeg) {
+  auto doc = parseToml(R"(
+name = "tiny"
+reorientations = 3
+calibration_poses = 8
+modes = ["imu-only", "paper", "paper:frame"]
+[noise]
+occlusion_fraction = 0.0
+[[case]]
+side = "right"
+seed = 21
+)", "tiny.toml");
+  Study s = parseStudy(*doc).value();
+  s.noise.imuTiltBiasDeg = tiltDeg;
+  return s;
+}
+
+const Measurement& find(const CaseResult& r, const std::string& mode, int k) {
+  for (const Measurement& m : r.measurements)
+    if (m.mode == mode && m.reorientation == k) return m;
+  throw std::runtime_error("no measurement " + mode);
+}
+
+// Issue 15: a tilt bias of 5 degrees left measurements.csv byte-identical,
+// because it rotated the IMU's reference frame and cancelled. In the body
+// frame it reaches the measurements. And the paper's filter read between
+// frames is the IMU alone, read at frame instants it blends the marker in.
+TEST(SmallStudy, BodyFrameTiltReachesTheMeasurementsAndThePaperFilterBlendsAtFrames) {
+  RunOptions o;
+  o.width = 960;
+  o.height = 540;
+  auto clean = runCase(tinyStudy(0.0), 0, o);
+  auto tilted = runCase(tinyStudy(5.0), 0, o);
+  ASSERT_TRUE(clean.ok()) << clean.error().describe();
+  ASSERT_TRUE(tilted.ok()) << tilted.error().describe();
+  double tiltEffect = 0, frameVsImu = 0, displayVsImu = 0;
+  for (int k = 1; k <= 3; ++k) {
+    const Measurement& a = find(*clean, "imu-only", k);
+    const Measurement& b = find(*tilted, "imu-only", k);
+    ASSERT_TRUE(a.valid && b.valid);
+    tiltEffect = std::max({tiltEffect, std::abs(a.measured.inclinationDeg - b.measured.inclinationDeg),
+                           std::abs(a.measured.anteversionDeg - b.measured.anteversionDeg)});
+    const Measurement& p = find(*clean, "paper", k);
+    const Measurement& pf = find(*clean, "paper:frame", k);
+    displayVsImu = std::max(displayVsImu, std::abs(p.measured.inclinationDeg - a.measured.inclinationDeg));
+    frameVsImu = std::max(frameVsImu, std::abs(pf.measured.inclinationDeg - a.measured.inclinationDeg) +
+                                          std::abs(pf.measured.anteversionDeg - a.measured.anteversionDeg));
+  }
+  EXPECT_GT(tiltEffect, 0.05);
+  EXPECT_LT(displayVsImu, 1e-3);  // between frames: the next IMU prediction overwrote the update
+  EXPECT_GT(frameVsImu, 0.01);    // at the frame: the update's blend
+}
+
+// The product's IMU path: the simulated chip at register level read by the
+// real driver gives the model's orientation in the chip's re-zeroed
+// reference, quantised to 2^-14, with the chip's own calibration status.
+TEST(ImuSource, RegisterPathGivesTheModelsSamplesQuantised) {
+  const Scenario sc = Scenario::builtIn();
+  auto model = ImuSource::create(sc, false);
+  auto regs = ImuSource::create(sc, true);
+  ASSERT_TRUE(model.ok() && regs.ok()) << (regs.ok() ? "" : regs.error().describe());
+  double maxErr = 0;
+  int got = 0;
+  for (TimeNs t = 0; t < secToNs(5.0); t += msToNs(10)) {
+    auto a = (*model)->sample(t);
+    auto b = (*regs)->sample(t);
+    if (!b) continue;
+    ++got;
+    EXPECT_EQ(b->t, a->t);
+    const double e = rad2deg(angleBetween((*regs)->referenceFix() * a->qRI, b->qRI));
+    maxErr = std::max(maxErr, e);
+  }
+  EXPECT_GT(got, 450);
+  EXPECT_LT(maxErr, 0.03);       // 2^-14 per component is ~0.007 deg per axis
+  EXPECT_GT(maxErr, 1e-5);       // but not the model's exact value
 }
 
 }  // namespace

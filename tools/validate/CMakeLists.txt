@@ -15,7 +15,7 @@ file(CONFIGURE OUTPUT ${study_cpp} CONTENT
 "// Generated from tools/validate/studies/paper.toml.\nnamespace paonav::validate {\nconst char* defaultStudyToml() {\n  return R\"paonav_study(@study_text@)paonav_study\";\n}\n}  // namespace paonav::validate\n" @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS studies/paper.toml)
 
-add_library(paonav_validate STATIC src/statistics.cpp src/box_plot.cpp src/study.cpp src/report.cpp ${study_cpp})
+add_library(paonav_validate STATIC src/statistics.cpp src/box_plot.cpp src/study.cpp src/report.cpp src/budget.cpp ${study_cpp})
 add_library(paonav::validate ALIAS paonav_validate)
 target_include_directories(paonav_validate PUBLIC include)
 target_link_libraries(paonav_validate PUBLIC paonav::common nlohmann_json::nlohmann_json
@@ -23,8 +23,10 @@ target_link_libraries(paonav_validate PUBLIC paonav::common nlohmann_json::nlohm
 
 # The runner drives the host core on rendered frames: it needs the simulated camera.
 if(TARGET paonav::tracker_sim AND TARGET paonav::host)
-  target_sources(paonav_validate PRIVATE src/runner.cpp)
-  target_link_libraries(paonav_validate PUBLIC paonav::host PRIVATE paonav::tracker_sim)
+  target_sources(paonav_validate PRIVATE src/runner.cpp src/imu_source.cpp)
+  # The product's paths: TurboJPEG frames (tracker core's encoder) and the
+  # BNO055 at register level (the marker's simulated chip and driver).
+  target_link_libraries(paonav_validate PUBLIC paonav::host PRIVATE paonav::tracker_sim paonav_tracker_core paonav::marker)
   add_executable(paonav-validate main.cpp)
   target_link_libraries(paonav-validate PRIVATE paonav::validate CLI11::CLI11 Threads::Threads paonav_build_flags)
   install(TARGETS paonav-validate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT host)

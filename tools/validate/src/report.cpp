@@ -1,5 +1,6 @@
 #include "paonav/validate/report.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -123,11 +124,13 @@ BoxPlotData boxPlotData(const Study& study, const std::vector<ModeSummary>& mode
 std::string summaryTable(const std::vector<ModeSummary>& modes) {
   std::ostringstream os;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%-12s %5s | %8s %8s %8s %7s | %8s %8s %8s %7s\n", "mode", "N", "MAD inc", "RMSE",
+  int width = 12;  // mode labels carry their options ("paper:frame,q=1e-4,r=0.5")
+  for (const ModeSummary& m : modes) width = std::max(width, static_cast<int>(m.mode.size()));
+  std::snprintf(buf, sizeof buf, "%-*s %5s | %8s %8s %8s %7s | %8s %8s %8s %7s\n", width, "mode", "N", "MAD inc", "RMSE",
                 "max", "r", "MAD ant", "RMSE", "max", "r");
   os << buf;
   for (const ModeSummary& m : modes) {
-    std::snprintf(buf, sizeof buf, "%-12s %5zu | %8.3f %8.3f %8.3f %7.4f | %8.3f %8.3f %8.3f %7.4f\n", m.mode.c_str(),
+    std::snprintf(buf, sizeof buf, "%-*s %5zu | %8.3f %8.3f %8.3f %7.4f | %8.3f %8.3f %8.3f %7.4f\n", width, m.mode.c_str(),
                   m.valid, m.inclination.meanAbs, m.inclination.rmse, m.inclination.maxAbs, m.rInclination,
                   m.anteversion.meanAbs, m.anteversion.rmse, m.anteversion.maxAbs, m.rAnteversion);
     os << buf;

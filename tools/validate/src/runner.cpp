@@ -1,6 +1,8 @@
 #include "paonav/validate/runner.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <memory>
 
@@ -10,7 +12,9 @@
 #include "paonav/host/pipeline.h"
 #include "paonav/host/registration/app_registration.h"
 #include "paonav/host/tracking/tracking_reference.h"
+#include "paonav/tracker/encoder.h"
 #include "paonav/tracker/sim/scene_renderer.h"
+#include "paonav/validate/imu_source.h"
 
 namespace paonav::validate {
 namespace {
@@ -20,12 +24,47 @@ constexpr TimeNs kHostOffset = kNsPerSec;
 
 struct ModeRun {
   std::string name;
+  ModeSpec spec;
   bool usesImu = true;
   std::unique_ptr<host::Pipeline> pipeline;
   std::optional<host::TrackingReference> reference;
+  std::optional<host::NavEstimate> atLastFrame;  // the estimate right after the last frame's update
 };
 
 AnglePair radiographic(const AcetabularOrientation& o) { return o.radiographic; }
+
+// The what-if IMU on the tracking unit: R_R'_C, the camera in its own
+// gravity-aligned reference, with the marker IMU's noise and heading drift
+// (its own seed and heading).
+Quat pelvisImu(const Scenario& sc, TimeNs t, uint64_t index) {
+  const ImuModel& m = sc.spec().imu;
+  const double yaw = deg2rad(-23.0 + m.yawDriftDegPerMin * nsToSec(t) / 60.0);
+  const Vec3 noise = gaussian3(sc.spec().seed, kStreamScenarioMotion + 14, index) * deg2rad(m.orientationNoiseDeg);
+  return (Quat(rotZ(-yaw)) * sc.pelvisInWorld(t) * sc.spec().camInPelvis.q * expQuat(noise)).normalized();
+}
+
+// R_R_I at t by slerp from a raw sample window.
+std::optional<Quat> slerpAt(const std::deque<host::ImuMeasurement>& w, TimeNs t) {
+  for (size_t i = 1; i < w.size(); ++i)
+    if (w[i - 1].t <= t && t <= w[i].t) {
+      const double f = w[i].t == w[i - 1].t ? 0.0 : static_cast<double>(t - w[i - 1].t) / static_cast<double>(w[i].t - w[i - 1].t);
+      return w[i - 1].qRI.slerp(f, alignSign(w[i].qRI, w[i - 1].qRI)).normalized();
+    }
+  return std::nullopt;
+}
+
+// What the reference tracker reports: the true fragment rotation seen in its
+// own (mis-registered) APP frame, with its bodies' noise, applied to the plan.
+AnglePair referenceAngles(const Scenario& sc, const CaseErrors& errors, double noiseDeg, TimeNs t0, TimeNs tm,
+                          uint64_t seed, uint64_t index) {
+  const Quat dP = sc.truth(tm).pelvisMarker.q * sc.truth(t0).pelvisMarker.q.conjugate();  // Delta R_P
+  const Quat& e = errors.qReferenceRegistration;                                          // R_P_P'
+  const Quat body = expQuat(gaussian3(seed, kStreamScenarioMotion + 9, index) * deg2rad(noiseDeg));
+  const Quat dRef = body * e.conjugate() * dP * e;
+  const Vec3 n0 = axisFromRadiographic(sc.spec().plan.side, sc.spec().plan.nativeRadiographic);
+  auto o = orientationFromAxis(sc.spec().plan.side, dRef * n0);
+  return o ? o->radiographic : AnglePair{std::nan(""), std::nan("")};
+}
 
 }  // namespace
 
@@ -37,18 +76,39 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
   if (!rendererR) return rendererR.error().wrap(sc.name);
   tracker::sim::SceneRenderer renderer = std::move(rendererR).value();
 
+  // The host is told the calibrated camera, not the renderer's exact one.
+  const CaseErrors errors = drawCaseErrors(study, sc, scenario.spec().camera.intrinsics);
   std::vector<ModeRun> runs;
   for (const std::string& m : study.modes) {
+    PAONAV_ASSIGN_OR_RETURN(ModeSpec ms, parseModeSpec(m));
     host::PipelineOptions po;
-    po.intrinsics = renderer.intrinsics();
+    po.intrinsics = errors.hostIntrinsics.scaled(options.width, options.height);
     po.dictionary = scenario.spec().marker.dictionary;
     po.markerId = scenario.spec().marker.id;
     po.markerSizeM = scenario.spec().marker.sizeM;
-    PAONAV_ASSIGN_OR_RETURN(po.fusion, host::parseFusionKind(m));
+    PAONAV_ASSIGN_OR_RETURN(po.fusion, host::parseFusionKind(ms.kind));
+    if (ms.markerSigmaDeg) po.fusionTuning.markerSigmaDeg = *ms.markerSigmaDeg;
+    if (ms.paperProcessNoisePerS) po.fusionTuning.paperProcessNoisePerS = *ms.paperProcessNoisePerS;
     PAONAV_ASSIGN_OR_RETURN(auto p, host::Pipeline::create(po));
-    runs.push_back({m, po.fusion != host::FusionKind::kMarkerOnly, std::move(p), std::nullopt});
+    const bool usesImu = po.fusion != host::FusionKind::kMarkerOnly;
+    runs.push_back({m, ms, usesImu, std::move(p), std::nullopt, std::nullopt});
   }
-  host::Pipeline& lead = *runs.front().pipeline;  // detection and IMU are the same in every mode
+  // Detection is the same in every mode; calibration pairs need the raw IMU
+  // stream, so the lead is a mode that gets it.
+  auto leadIt = std::find_if(runs.begin(), runs.end(), [](const ModeRun& r) { return !r.spec.pelvisImu; });
+  if (leadIt == runs.end()) return Error(ErrorCode::kInvalidArgument, "a study with pelvis-imu modes needs one mode without it");
+  host::Pipeline& lead = *leadIt->pipeline;
+  PAONAV_ASSIGN_OR_RETURN(auto imuSource, ImuSource::create(scenario, study.noise.bno055Registers));
+  std::optional<tracker::JpegEncoder> jpeg;
+  if (study.noise.jpegQuality > 0) {
+    PAONAV_ASSIGN_OR_RETURN(auto enc, tracker::JpegEncoder::create());
+    jpeg.emplace(std::move(enc));
+  }
+  std::string jpegBytes, decoded;
+  const Phase* wait = scenario.findPhase("wait-before-t0");
+  // Pelvis-IMU modes: R_R'_R, found once the marker is seen with calibration.
+  std::optional<Quat> pelvisToMarkerRef;
+  std::optional<std::pair<TimeNs, host::FrameResult>> lastLeadPose;
 
   CaseResult out;
   out.caseName = sc.name;
@@ -84,27 +144,55 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
       options.progress(lastProgress);
     }
     if (imuFirst) {
-      const ImuReading r = scenario.imuReading(t);
-      host::ImuMeasurement m;
-      m.t = r.t + kHostOffset;
-      m.qRI = r.qRI;
-      m.angularRateI = r.angularRateI;
-      m.calibSys = m.calibGyro = m.calibAccel = 3;
-      for (ModeRun& run : runs) PAONAV_TRY(run.pipeline->addImu(m));
-      recentImu.push_back(m);
-      while (recentImu.size() > 400) recentImu.pop_front();
+      if (auto r = imuSource->sample(t)) {
+        host::ImuMeasurement m;
+        m.t = r->t + kHostOffset + errors.clockOffsetErrorNs;
+        m.qRI = r->qRI;
+        m.angularRateI = r->angularRateI;
+        m.calibSys = r->calibSys;
+        m.calibGyro = r->calibGyro;
+        m.calibAccel = r->calibAccel;
+        for (ModeRun& run : runs) {
+          host::ImuMeasurement mi = m;
+          // The camera-frame IMU: R_C_I = R_C_R' R_R'_R R_R_I.
+          if (run.spec.pelvisImu && pelvisToMarkerRef)
+            mi.qRI = (pelvisImu(scenario, r->t, static_cast<uint64_t>(nextImu / imuPeriod)).conjugate() *
+                      *pelvisToMarkerRef * r->qRI).normalized();
+          PAONAV_TRY(run.pipeline->addImu(mi));
+        }
+        recentImu.push_back(m);
+        while (recentImu.size() > 400) recentImu.pop_front();
+      }
       nextImu += imuPeriod;
     } else {
+      if (wait && t >= wait->start && t < wait->end) {
+        // Minutes with the marker away: nothing to see, so nothing rendered.
+        nextFrame += framePeriod;
+        continue;
+      }
       tracker::sim::RenderedFrame f = renderer.render(t, frameIndex++);
       host::FrameInput in;
       in.t = t + kHostOffset;
       in.image = {f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step[0])};
+      if (jpeg) {
+        // The product's stream: the tracker encodes, the host decodes.
+        PAONAV_TRY(jpeg->encode({f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step[0])},
+                                study.noise.jpegQuality, &jpegBytes));
+        int w = 0, h = 0;
+        PAONAV_TRY(tracker::decodeJpegGray(jpegBytes, &decoded, &w, &h));
+        in.image = {reinterpret_cast<const uint8_t*>(decoded.data()), w, h, w};
+      }
       std::optional<host::FrameResult> leadResult;
       for (ModeRun& run : runs) {
         auto fr = run.pipeline->addFrame(in);
         if (!fr) return fr.error().wrap(sc.name + " frame " + std::to_string(frameIndex));
-        if (!leadResult) leadResult = *fr;
+        if (run.pipeline.get() == &lead) leadResult = *fr;
+        // After the update, or the prediction when the marker was not used
+        // (the paper: "the final orientation output is the one after the
+        // prediction step").
+        run.atLastFrame = run.pipeline->estimate(in.t);
       }
+      if (leadResult->poseValid && leadResult->imuAvailable) lastLeadPose = {in.t, *leadResult};
       // Calibration: offer every frame of the calibration phase to the collector.
       if (t < calibEnd && leadResult->poseValid) {
         host::CalibrationObservation obs;
@@ -128,6 +216,18 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
       out.calibrationResidualDeg = hec->residualRmsDeg;
       out.calibrationErrorDeg = rad2deg(angleBetween(*qAI, spec.qAI));
       for (ModeRun& run : runs) PAONAV_TRY(run.pipeline->setCalibration(*qAI));
+      if (lastLeadPose) {
+        // R_R'_R = R_R'_C R_C_A R_A_I R_R_I^T at the last calibration pose;
+        // from here the pelvis-IMU modes get camera-frame samples (a new
+        // IMU epoch for them).
+        const host::FrameResult& fr = lastLeadPose->second;
+        const TimeNs ts = lastLeadPose->first - kHostOffset;
+        pelvisToMarkerRef = (pelvisImu(scenario, ts, 0) * fr.cameraMarker.q * *qAI * fr.qRIAtFrame.conjugate()).normalized();
+        for (ModeRun& run : runs)
+          if (run.spec.pelvisImu) run.pipeline->restartImuEpoch();
+      } else if (std::any_of(runs.begin(), runs.end(), [](const ModeRun& r) { return r.spec.pelvisImu; })) {
+        return Error(ErrorCode::kPrecondition, sc.name + ": no marker pose with IMU during calibration for the pelvis IMU");
+      }
     }
     if (qAI && !qRP && t >= regPhase->end - secToNs(0.2)) {
       std::vector<host::ImuMeasurement> window;
@@ -136,14 +236,16 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
       auto reg = host::registerApp(window, qAI);
       if (!reg) return reg.error().wrap(sc.name + ": registration");
       qRP = reg->qRP;
-      // Truth: R_R_P = R_R_W R_W_P at the registration time.
-      const GroundTruth g = scenario.truth(regPhase->end - secToNs(1.0));
-      out.registrationErrorDeg = rad2deg(angleBetween(*qRP, g.qRW * spec.qWP));
+      // Truth: R_R_P = R_R_W R_W_P at the registration time (in the
+      // source's reference: the chip re-zeroes its heading).
+      const TimeNs tr = regPhase->end - secToNs(1.0);
+      const GroundTruth g = scenario.truth(tr);
+      out.registrationErrorDeg = rad2deg(angleBetween(*qRP, imuSource->referenceFix() * g.qRW * scenario.pelvisInWorld(tr)));
     }
     if (qRP && !tracking && t >= t0) {
       for (ModeRun& run : runs) {
         const host::NavEstimate est = run.pipeline->estimate(t0 + kHostOffset);
-        const auto qRIt0 = run.pipeline->imuAt(t0 + kHostOffset);
+        const auto qRIt0 = slerpAt(recentImu, t0 + kHostOffset);  // the marker IMU's own reference, as registered
         if (!est.valid || !qRIt0)
           return Error(ErrorCode::kPrecondition, sc.name + " (" + run.name + "): no estimate at t0 — marker not found during attach");
         host::HipPlan plan{spec.plan.side, spec.plan.nativeRadiographic};
@@ -157,10 +259,8 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
       const Phase* hold = holds[nextHold++];
       const TimeNs tm = hold->end - secToNs(0.3);
       const AnglePair truth = radiographic(scenario.acetabularOrientation(tm));
-      AnglePair reference = truth;
-      const double refSigma = study.noise.referenceNoiseDeg;
-      reference.inclinationDeg += refSigma * gaussian(sc.seed, kStreamScenarioMotion + 9, 2 * hold->index);
-      reference.anteversionDeg += refSigma * gaussian(sc.seed, kStreamScenarioMotion + 9, 2 * hold->index + 1);
+      const AnglePair reference = referenceAngles(scenario, errors, study.noise.referenceNoiseDeg, t0, tm, sc.seed,
+                                                  static_cast<uint64_t>(hold->index));
       for (ModeRun& run : runs) {
         Measurement m;
         m.caseName = sc.name;
@@ -169,7 +269,9 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         m.mode = run.name;
         m.truth = truth;
         m.reference = reference;
-        const host::NavEstimate est = run.pipeline->estimate(tm + kHostOffset);
+        // At the display time, or at the last frame instant (after its update).
+        const host::NavEstimate est = run.spec.readAtFrame && run.atLastFrame ? *run.atLastFrame
+                                                                              : run.pipeline->estimate(tm + kHostOffset);
         m.optical = est.optical;
         // Without an IMU nothing carries the estimate through an occlusion:
         // a marker-only system has no current value to show, so none is counted.

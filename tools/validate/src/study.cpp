@@ -1,5 +1,8 @@
 #include "paonav/validate/study.h"
 
+#include <cmath>
+#include <stdexcept>
+
 #include "paonav/common/noise.h"
 
 namespace paonav::validate {
@@ -16,17 +19,32 @@ Result<Study> parseStudy(const TomlDocument& doc) {
   s.calibrationPoses = static_cast<int>(r.integer("calibration_poses", s.calibrationPoses, {3, 200}));
   s.modes = r.strings("modes", s.modes);
   for (const std::string& m : s.modes)
-    if (m != "mekf" && m != "paper" && m != "marker-only" && m != "imu-only")
-      r.fail("modes", "\"" + m + "\" is not one of: mekf, paper, marker-only, imu-only");
+    if (auto spec = parseModeSpec(m); !spec) r.fail("modes", spec.error().message);
   if (s.modes.empty()) r.fail("modes", "needs at least one mode");
   NoiseModel& n = s.noise;
   n.pixelNoiseSigma = r.number("noise.pixel_noise", n.pixelNoiseSigma, {0, 50});
   n.blurSigmaPx = r.number("noise.blur_sigma_px", n.blurSigmaPx, {0, 10});
+  n.jpegQuality = static_cast<int>(r.integer("noise.jpeg_quality", n.jpegQuality, {0, 100}));
+  n.lineTimeUs = r.number("noise.line_time_us", n.lineTimeUs, {0, 1000});
+  n.motionBlur = r.boolean("noise.motion_blur", n.motionBlur);
+  n.exposureUs = r.number("noise.exposure_us", n.exposureUs, {10, 100000});
+  n.intrinsicsFocalRel = r.number("noise.intrinsics_focal_rel", n.intrinsicsFocalRel, {0, 0.2});
+  n.intrinsicsCentrePx = r.number("noise.intrinsics_centre_px", n.intrinsicsCentrePx, {0, 100});
+  n.intrinsicsDistortion = r.number("noise.intrinsics_distortion", n.intrinsicsDistortion, {0, 0.5});
+  n.printScaleRel = r.number("noise.print_scale_rel", n.printScaleRel, {0, 0.1});
+  n.cornerErrorMm = r.number("noise.corner_error_mm", n.cornerErrorMm, {0, 5});
+  n.flatnessMm = r.number("noise.flatness_mm", n.flatnessMm, {0, 5});
   n.imuOrientationNoiseDeg = r.number("noise.imu_orientation_noise_deg", n.imuOrientationNoiseDeg, {0, 10});
   n.imuTiltBiasDeg = r.number("noise.imu_tilt_bias_deg", n.imuTiltBiasDeg, {0, 10});
+  n.gyroScaleError = r.number("noise.gyro_scale_error", n.gyroScaleError, {0, 0.2});
   n.yawDriftDegPerMin = r.number("noise.yaw_drift_deg_per_min", n.yawDriftDegPerMin, {-60, 60});
   n.imuLatencyMs = r.number("noise.imu_latency_ms", n.imuLatencyMs, {0, 500});
+  n.bno055Registers = r.boolean("noise.bno055_registers", n.bno055Registers);
+  n.clockOffsetErrorMs = r.number("noise.clock_offset_error_ms", n.clockOffsetErrorMs, {0, 100});
+  n.waitBeforeT0S = r.number("noise.wait_before_t0_s", n.waitBeforeT0S, {0, 7200});
+  n.pelvisMotionDeg = r.number("noise.pelvis_motion_deg", n.pelvisMotionDeg, {0, 20});
   n.registrationToleranceDeg = r.number("noise.registration_tolerance_deg", n.registrationToleranceDeg, {0, 10});
+  n.referenceRegistrationDeg = r.number("noise.reference_registration_deg", n.referenceRegistrationDeg, {0, 10});
   n.referenceNoiseDeg = r.number("noise.reference_noise_deg", n.referenceNoiseDeg, {0, 10});
   n.occlusionFraction = r.number("noise.occlusion_fraction", n.occlusionFraction, {0, 1});
   int index = 0;
@@ -76,6 +94,20 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   s.imu.tiltBiasDeg = study.noise.imuTiltBiasDeg;
   s.imu.yawDriftDegPerMin = study.noise.yawDriftDegPerMin;
   s.imu.latencyMs = study.noise.imuLatencyMs;
+  const NoiseModel& n = study.noise;
+  // Per-case draws (streams kStreamScenarioMotion + 10.. are the study's own).
+  const uint64_t draw = kStreamScenarioMotion + 10;
+  s.imu.gyroScaleError = n.gyroScaleError * gaussian(c.seed, draw, 0);
+  s.camera.lineTimeUs = n.lineTimeUs;
+  s.camera.motionBlur = n.motionBlur;
+  s.camera.exposureUs = n.exposureUs;
+  s.marker.printScale = 1.0 + n.printScaleRel * gaussian(c.seed, draw, 1);
+  for (size_t i = 0; i < 4; ++i) {
+    const Vec3 g = gaussian3(c.seed, draw + 1, i);
+    s.marker.cornerErrorM[i] = Vec3(g.x() * n.cornerErrorMm, g.y() * n.cornerErrorMm, g.z() * n.flatnessMm) / 1000.0;
+  }
+  s.motion.waitBeforeT0S = n.waitBeforeT0S;
+  s.motion.pelvisMotionDeg = n.pelvisMotionDeg;
   s.motion.reorientations = study.reorientations;
   s.motion.reorientMinDeg = study.reorientMinDeg;
   s.motion.reorientMaxDeg = study.reorientMaxDeg;
@@ -106,6 +138,71 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
     return Scenario::fromSpec(s);
   }
   return generated;
+}
+
+CaseErrors drawCaseErrors(const Study& study, const StudyCase& c, const CameraIntrinsics& native) {
+  const NoiseModel& n = study.noise;
+  const uint64_t draw = kStreamScenarioMotion + 12;
+  CaseErrors e;
+  e.hostIntrinsics = native;
+  CameraIntrinsics& k = e.hostIntrinsics;
+  // One focal error for both axes plus a small aspect part: a calibration's
+  // fx and fy errors are strongly correlated.
+  const double focal = n.intrinsicsFocalRel * gaussian(c.seed, draw, 0);
+  const double aspect = 0.2 * n.intrinsicsFocalRel * gaussian(c.seed, draw, 1);
+  k.fx *= 1.0 + focal + aspect;
+  k.fy *= 1.0 + focal - aspect;
+  k.cx += n.intrinsicsCentrePx * gaussian(c.seed, draw, 2);
+  k.cy += n.intrinsicsCentrePx * gaussian(c.seed, draw, 3);
+  k.dist[0] += n.intrinsicsDistortion * gaussian(c.seed, draw, 4);
+  k.dist[1] += 0.5 * n.intrinsicsDistortion * gaussian(c.seed, draw, 5);
+  e.clockOffsetErrorNs = static_cast<TimeNs>(std::llround(n.clockOffsetErrorMs * 1e6 * gaussian(c.seed, draw, 6)));
+  e.qReferenceRegistration = expQuat(gaussian3(c.seed, draw + 1, 0) * deg2rad(n.referenceRegistrationDeg));
+  return e;
+}
+
+Result<ModeSpec> parseModeSpec(const std::string& text) {
+  ModeSpec m;
+  m.label = text;
+  const size_t colon = text.find(':');
+  m.kind = text.substr(0, colon);
+  if (m.kind != "mekf" && m.kind != "paper" && m.kind != "marker-only" && m.kind != "imu-only")
+    return Error(ErrorCode::kInvalidArgument,
+                 "\"" + text + "\": \"" + m.kind + "\" is not one of: mekf, paper, marker-only, imu-only");
+  if (colon == std::string::npos) return m;
+  std::string rest = text.substr(colon + 1);
+  while (!rest.empty()) {
+    const size_t comma = rest.find(',');
+    const std::string opt = rest.substr(0, comma);
+    rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
+    auto number = [&](const std::string& key) -> std::optional<double> {
+      if (opt.rfind(key + "=", 0) != 0) return std::nullopt;
+      try {
+        size_t used = 0;
+        const double v = std::stod(opt.substr(key.size() + 1), &used);
+        if (used == opt.size() - key.size() - 1 && v > 0 && std::isfinite(v)) return v;
+      } catch (const std::exception&) {
+      }
+      return -1.0;
+    };
+    if (opt == "frame") {
+      m.readAtFrame = true;
+    } else if (opt == "pelvis-imu") {
+      if (m.kind == "marker-only") return Error(ErrorCode::kInvalidArgument, "\"" + text + "\": marker-only has no IMU to compensate");
+      m.pelvisImu = true;
+    } else if (auto q = number("q")) {
+      if (*q <= 0 || m.kind != "paper")
+        return Error(ErrorCode::kInvalidArgument, "\"" + text + "\": q=X needs a positive number and the paper mode");
+      m.paperProcessNoisePerS = *q;
+    } else if (auto r = number("r")) {
+      if (*r <= 0) return Error(ErrorCode::kInvalidArgument, "\"" + text + "\": r=X needs a positive number of degrees");
+      m.markerSigmaDeg = *r;
+    } else {
+      return Error(ErrorCode::kInvalidArgument,
+                   "\"" + text + "\": unknown option \"" + opt + "\" (options: frame, q=X, r=X, pelvis-imu)");
+    }
+  }
+  return m;
 }
 
 }  // namespace paonav::validate
