@@ -157,6 +157,7 @@ int main(int argc, char** argv) {
   unsigned jobs = std::max(1u, std::thread::hardware_concurrency());
   bool quiet = false, printDefault = false, budget = false, whatIf = false, sweepPaper = false;
   int caseLimit = 0, reorientations = 0;
+  std::vector<std::string> modesOverride;
   app.add_option("--study", studyPath, "study TOML file (default: the built-in paper study)");
   app.add_option("--out", outDir, "output directory")->capture_default_str();
   app.add_option("--size", size, "rendered frame size WIDTHxHEIGHT")->capture_default_str();
@@ -171,6 +172,8 @@ int main(int argc, char** argv) {
                "report the best setting")
       ->excludes(budgetFlag);
   app.add_option("--cases", caseLimit, "run only the first N cases (0: all)")->check(CLI::Range(0, 1000));
+  app.add_option("--modes", modesOverride, "modes instead of the study's, e.g. --modes mekf,paper:frame")
+      ->delimiter(',');
   app.add_option("--reorientations", reorientations, "reorientations per case instead of the study's (0: the study's)")
       ->check(CLI::Range(0, 1000));
   CLI11_PARSE(app, argc, argv);
@@ -189,6 +192,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (reorientations > 0) study->reorientations = reorientations;
+  if (!modesOverride.empty()) {
+    for (const std::string& m : modesOverride)
+      if (auto spec = parseModeSpec(m); !spec) {
+        std::cerr << "paonav-validate: --modes: " << spec.error().message << "\n";
+        return 2;
+      }
+    study->modes = modesOverride;
+  }
   if (caseLimit > 0 && static_cast<size_t>(caseLimit) < study->cases.size()) study->cases.resize(static_cast<size_t>(caseLimit));
   RunOptions ro;
   if (std::sscanf(size.c_str(), "%dx%d", &ro.width, &ro.height) != 2 || ro.width < 64 || ro.height < 64) {
@@ -207,8 +218,8 @@ int main(int argc, char** argv) {
     // Q (process noise per second per component) and R (marker sigma) over
     // three decades each; mekf alongside for comparison.
     study->modes = {"mekf"};
-    for (const char* q : {"1e-6", "1e-4", "1e-2", "1"})
-      for (const char* r : {"0.25", "0.5", "1", "2"})
+    for (const char* q : {"1e-6", "1e-3", "1"})
+      for (const char* r : {"0.25", "1", "4"})
         study->modes.push_back(std::string("paper:frame,q=") + q + ",r=" + r);
   }
   if (budget) return runVariants(budgetVariants(*study), "budget", ro, jobs, quiet, out);

@@ -43,16 +43,6 @@ Quat pelvisImu(const Scenario& sc, TimeNs t, uint64_t index) {
   return (Quat(rotZ(-yaw)) * sc.pelvisInWorld(t) * sc.spec().camInPelvis.q * expQuat(noise)).normalized();
 }
 
-// R_R_I at t by slerp from a raw sample window.
-std::optional<Quat> slerpAt(const std::deque<host::ImuMeasurement>& w, TimeNs t) {
-  for (size_t i = 1; i < w.size(); ++i)
-    if (w[i - 1].t <= t && t <= w[i].t) {
-      const double f = w[i].t == w[i - 1].t ? 0.0 : static_cast<double>(t - w[i - 1].t) / static_cast<double>(w[i].t - w[i - 1].t);
-      return w[i - 1].qRI.slerp(f, alignSign(w[i].qRI, w[i - 1].qRI)).normalized();
-    }
-  return std::nullopt;
-}
-
 // What the reference tracker reports: the true fragment rotation seen in its
 // own (mis-registered) APP frame, with its bodies' noise, applied to the plan.
 AnglePair referenceAngles(const Scenario& sc, const CaseErrors& errors, double noiseDeg, TimeNs t0, TimeNs tm,
@@ -98,6 +88,7 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
   auto leadIt = std::find_if(runs.begin(), runs.end(), [](const ModeRun& r) { return !r.spec.pelvisImu; });
   if (leadIt == runs.end()) return Error(ErrorCode::kInvalidArgument, "a study with pelvis-imu modes needs one mode without it");
   host::Pipeline& lead = *leadIt->pipeline;
+  const std::string leadName = leadIt->name;
   PAONAV_ASSIGN_OR_RETURN(auto imuSource, ImuSource::create(scenario, study.noise.bno055Registers));
   std::optional<tracker::JpegEncoder> jpeg;
   if (study.noise.jpegQuality > 0) {
@@ -109,6 +100,8 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
   // Pelvis-IMU modes: R_R'_R, found once the marker is seen with calibration.
   std::optional<Quat> pelvisToMarkerRef;
   std::optional<std::pair<TimeNs, host::FrameResult>> lastLeadPose;
+  int attachFrames = 0, attachFound = 0, attachPoses = 0, attachFused = 0;
+  std::string attachLastGate;
 
   CaseResult out;
   out.caseName = sc.name;
@@ -193,6 +186,14 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         run.atLastFrame = run.pipeline->estimate(in.t);
       }
       if (leadResult->poseValid && leadResult->imuAvailable) lastLeadPose = {in.t, *leadResult};
+      if (t >= attach->start && t < t0) {
+        // What attach saw, for the error when t0 finds no estimate.
+        ++attachFrames;
+        attachFound += leadResult->found;
+        attachPoses += leadResult->poseValid;
+        attachFused += leadResult->fused;
+        if (!leadResult->gateReason.empty()) attachLastGate = leadResult->gateReason;
+      }
       // Calibration: offer every frame of the calibration phase to the collector.
       if (t < calibEnd && leadResult->poseValid) {
         host::CalibrationObservation obs;
@@ -245,9 +246,16 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
     if (qRP && !tracking && t >= t0) {
       for (ModeRun& run : runs) {
         const host::NavEstimate est = run.pipeline->estimate(t0 + kHostOffset);
-        const auto qRIt0 = slerpAt(recentImu, t0 + kHostOffset);  // the marker IMU's own reference, as registered
-        if (!est.valid || !qRIt0)
-          return Error(ErrorCode::kPrecondition, sc.name + " (" + run.name + "): no estimate at t0 — marker not found during attach");
+        // R_R_I(t0) in the marker IMU's own reference, as registered: from
+        // the lead, which gets the raw stream in every study.
+        const auto qRIt0 = lead.imuAt(t0 + kHostOffset);
+        if (!qRIt0) return Error(ErrorCode::kPrecondition, sc.name + ": no IMU sample around t0");
+        if (!est.valid)
+          return Error(ErrorCode::kPrecondition,
+                       sc.name + " (" + run.name + "): no estimate at t0 — during attach " + std::to_string(attachFrames) +
+                           " frames, marker found in " + std::to_string(attachFound) + ", pose in " +
+                           std::to_string(attachPoses) + ", fused (" + leadName + ") in " +
+                           std::to_string(attachFused) + (attachLastGate.empty() ? "" : "; last refusal: " + attachLastGate));
         host::HipPlan plan{spec.plan.side, spec.plan.nativeRadiographic};
         PAONAV_ASSIGN_OR_RETURN(auto ref, host::TrackingReference::create(*qRP, *qRIt0, *qAI, est.qCA, plan));
         run.reference = ref;
