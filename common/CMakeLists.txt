@@ -7,6 +7,7 @@ add_library(paonav_common STATIC
   src/atomic_file.cpp src/transport.cpp src/config.cpp src/acetabular.cpp
   src/geometry.cpp src/noise.cpp src/scenario.cpp src/scenario_file.cpp
   src/proto_util.cpp src/aruco_dictionary.cpp src/curve_keys.cpp src/zap_handler.cpp src/link_security.cpp
+  src/socket_monitor.cpp
   src/systemd_notify.cpp src/realtime.cpp)
 add_library(paonav::common ALIAS paonav_common)
 target_include_directories(paonav_common PUBLIC include)

@@ -250,7 +250,22 @@ Result<Requester> Requester::connect(const std::string& endpoint, const SocketOp
   } catch (const zmq::error_t& e) {
     return Error(ErrorCode::kInvalidArgument, "cannot connect to " + endpoint + ": " + e.what(), e.num());
   }
+  r.endpoint_ = endpoint;
   return r;
+}
+
+Status Requester::reconnect() {
+  try {
+    try {
+      socket_.disconnect(endpoint_);
+    } catch (const zmq::error_t&) {
+      // ENOENT: the connection was already gone; connecting again is the point.
+    }
+    socket_.connect(endpoint_);
+  } catch (const zmq::error_t& e) {
+    return zmqError("reconnect", e);
+  }
+  return okStatus();
 }
 
 Result<std::string> Requester::request(std::string_view payload, int timeoutMs) {

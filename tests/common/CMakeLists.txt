@@ -3,7 +3,7 @@ paonav_add_test(NAME common_unit_tests LABEL unit
           atomic_file_test.cpp proto_util_test.cpp
   LIBS paonav::common)
 paonav_add_test(NAME common_transport_tests LABEL integration
-  SOURCES transport_test.cpp
+  SOURCES transport_test.cpp socket_monitor_test.cpp
   LIBS paonav::common)
 paonav_add_test(NAME common_link_security_tests LABEL integration
   SOURCES link_security_test.cpp

@@ -72,6 +72,7 @@ class Publisher {
   uint64_t published() const { return published_; }
   uint64_t dropped() const { return dropped_; }
   bool encrypted() const { return encrypted_; }
+  zmq::socket_t& socket() { return socket_; }  // for a SocketMonitor
 
  private:
   explicit Publisher(zmq::socket_t s) : socket_(std::move(s)) {}
@@ -138,10 +139,14 @@ class Requester {
   // The socket stays usable after a timeout (REQ_RELAXED + REQ_CORRELATE).
   Result<std::string> request(std::string_view payload, int timeoutMs);
   bool encrypted() const { return encrypted_; }
+  zmq::socket_t& socket() { return socket_; }  // for a SocketMonitor
+  // Drops and re-establishes the connection (as Subscriber::reconnect).
+  Status reconnect();
 
  private:
   explicit Requester(zmq::socket_t s) : socket_(std::move(s)) {}
   zmq::socket_t socket_;
+  std::string endpoint_;
   bool encrypted_ = false;
 };
 
