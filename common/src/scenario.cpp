@@ -60,13 +60,17 @@ const char* faultKindName(FaultKind kind) {
     case FaultKind::kImuSelfReset: return "imu_self_reset";
     case FaultKind::kImuFrozenOutput: return "imu_frozen_output";
     case FaultKind::kCameraBlackout: return "camera_blackout";
+    case FaultKind::kImuDrift: return "imu_drift";
+    case FaultKind::kImuTimestampGlitch: return "imu_timestamp_glitch";
+    case FaultKind::kCameraTimestampGlitch: return "camera_timestamp_glitch";
   }
   return "?";
 }
 
 Result<FaultKind> parseFaultKind(const std::string& s) {
   for (FaultKind k : {FaultKind::kImuNackBurst, FaultKind::kImuCorruptBytes, FaultKind::kImuSelfReset,
-                      FaultKind::kImuFrozenOutput, FaultKind::kCameraBlackout})
+                      FaultKind::kImuFrozenOutput, FaultKind::kCameraBlackout, FaultKind::kImuDrift,
+                      FaultKind::kImuTimestampGlitch, FaultKind::kCameraTimestampGlitch})
     if (s == faultKindName(k)) return k;
   return Error(ErrorCode::kInvalidArgument, "unknown fault kind \"" + s + "\"");
 }
@@ -297,6 +301,15 @@ ImuReading Scenario::imuReading(TimeNs t) const {
   r.gravityI = g.gravityI + gaussian3(spec_.seed, kStreamImuGravity, static_cast<uint64_t>(index)) * 0.01;
   r.linearAccelI = g.linearAccelI + gaussian3(spec_.seed, kStreamImuLinearAccel, static_cast<uint64_t>(index)) * m.accelNoiseMps2;
   r.magneticFieldI = g.magneticFieldI + gaussian3(spec_.seed, kStreamImuMagnetic, static_cast<uint64_t>(index)) * m.magNoiseUt;
+  for (const FaultEvent& f : spec_.faults) {
+    if (f.kind != FaultKind::kImuDrift || r.t < f.at) continue;
+    const double seconds = nsToSec(std::min(r.t, f.at + f.duration) - f.at);
+    const Vec3 rate = f.axisR * deg2rad(f.rateDegS);
+    // The reference turns under the body: R_R'_I = D R_R_I. While it turns,
+    // the gyro sees the turn too, in I.
+    r.qRI = (expQuat(rate * seconds) * r.qRI).normalized();
+    if (r.t < f.at + f.duration) r.angularRateI += r.qRI.conjugate() * rate;
+  }
   return r;
 }
 
@@ -322,6 +335,13 @@ bool Scenario::faultActive(FaultKind kind, TimeNs t) const {
   for (const FaultEvent& f : spec_.faults)
     if (f.kind == kind && t >= f.at && t < f.at + f.duration) return true;
   return false;
+}
+
+TimeNs Scenario::timestampGlitch(FaultKind kind, TimeNs t) const {
+  TimeNs ahead = 0;
+  for (const FaultEvent& f : spec_.faults)
+    if (f.kind == kind && t >= f.at && t < f.at + f.duration) ahead += f.ahead;
+  return ahead;
 }
 
 TimeNs resolveSimEpoch(TimeNs requested, const Clock& clock) {

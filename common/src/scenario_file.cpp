@@ -153,7 +153,8 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
     auto kind = parseFaultKind(f.string("kind", ""));
     if (!kind) {
       f.fail("kind", kind.error().message +
-                         " (kinds: imu_nack_burst, imu_corrupt_bytes, imu_self_reset, imu_frozen_output, camera_blackout)");
+                         " (kinds: imu_nack_burst, imu_corrupt_bytes, imu_self_reset, imu_frozen_output, camera_blackout,"
+                         " imu_drift, imu_timestamp_glitch, camera_timestamp_glitch)");
       continue;
     }
     ev.kind = *kind;
@@ -161,6 +162,18 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
     if (!readSpan(f, sc, "at_s", &ev.at, &end)) continue;
     ev.duration = secToNs(f.number("duration_s", 0.0, {0, 600}));
     ev.count = static_cast<int>(f.integer("count", 1, {1, 1000000}));
+    if (ev.kind == FaultKind::kImuDrift) {
+      ev.rateDegS = f.number("rate_deg_s", 0.0, {0.0, 1000.0});
+      const auto axis = f.numbers("axis_r", {0.0, 0.0, 1.0}, 3);
+      const Vec3 a(axis[0], axis[1], axis[2]);
+      if (a.norm() < 1e-9) f.fail("axis_r", "the drift axis must not be zero");
+      else ev.axisR = a.normalized();
+      if (ev.duration <= 0) f.fail("duration_s", "an imu_drift fault needs a duration");
+    }
+    if (ev.kind == FaultKind::kImuTimestampGlitch || ev.kind == FaultKind::kCameraTimestampGlitch) {
+      ev.ahead = secToNs(f.number("ahead_s", 10.0, {-3600.0, 3600.0}));
+      if (ev.duration <= 0) f.fail("duration_s", "a timestamp glitch needs a duration (shorter than a sample period: one sample)");
+    }
     sc.spec_.faults.push_back(ev);
   }
   PAONAV_TRY(r.finish());

@@ -157,6 +157,43 @@ TEST(Scenario, BadFileNamesKeyAndReason) {
 
 namespace paonav {
 namespace {
+TEST(Scenario, AnImuDriftTurnsTheImuAwayFromTheTruthAndKeepsTheAngle) {
+  auto clean = Scenario::fromToml(*parseToml("seed = 4\n", "clean.toml"));
+  auto doc = parseToml(
+      "seed = 4\n[[fault]]\nkind = \"imu_drift\"\nat_s = 20\nduration_s = 2\nrate_deg_s = 7.5\naxis_r = [0, 0, 2]\n",
+      "drift.toml");
+  auto drift = Scenario::fromToml(*doc);
+  ASSERT_TRUE(clean.ok() && drift.ok()) << (drift.ok() ? clean.error().describe() : drift.error().describe());
+  auto angleApart = [&](double s) {
+    const TimeNs t = secToNs(s);
+    return rad2deg(angleBetween(drift->imuReading(t).qRI, clean->imuReading(t).qRI));
+  };
+  EXPECT_NEAR(angleApart(19.9), 0.0, 1e-9);
+  EXPECT_NEAR(angleApart(21.0), 7.5, 1e-6);
+  EXPECT_NEAR(angleApart(23.0), 15.0, 1e-6) << "the angle reached is kept";
+  // The gyro reports the turn while it lasts (the lie is consistent), not after.
+  const Vec3 extra = drift->imuReading(secToNs(21.0)).angularRateI - clean->imuReading(secToNs(21.0)).angularRateI;
+  EXPECT_NEAR(rad2deg(extra.norm()), 7.5, 1e-6);
+  const Vec3 after = drift->imuReading(secToNs(23.0)).angularRateI - clean->imuReading(secToNs(23.0)).angularRateI;
+  EXPECT_NEAR(after.norm(), 0.0, 1e-12);
+  // A drift needs a duration and an axis.
+  auto bad = Scenario::fromToml(*parseToml("[[fault]]\nkind = \"imu_drift\"\nat_s = 3\nrate_deg_s = 5\n", "b.toml"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("fault[0].duration_s"), std::string::npos) << bad.error().message;
+}
+
+TEST(Scenario, ATimestampGlitchShiftsOnlyTheSamplesInItsWindow) {
+  auto sc = Scenario::fromToml(*parseToml(
+      "[[fault]]\nkind = \"imu_timestamp_glitch\"\nat_s = 20\nduration_s = 0.005\nahead_s = 10\n"
+      "[[fault]]\nkind = \"camera_timestamp_glitch\"\nat_s = 30\nduration_s = 0.02\nahead_s = -2\n",
+      "glitch.toml"));
+  ASSERT_TRUE(sc.ok()) << sc.error().describe();
+  EXPECT_EQ(sc->timestampGlitch(FaultKind::kImuTimestampGlitch, secToNs(20.0)), 10 * kNsPerSec);
+  EXPECT_EQ(sc->timestampGlitch(FaultKind::kImuTimestampGlitch, secToNs(20.01)), 0) << "the next IMU sample";
+  EXPECT_EQ(sc->timestampGlitch(FaultKind::kImuTimestampGlitch, secToNs(30.0)), 0) << "another kind";
+  EXPECT_EQ(sc->timestampGlitch(FaultKind::kCameraTimestampGlitch, secToNs(30.01)), -2 * kNsPerSec);
+}
+
 TEST(Scenario, ImuReadingAtItsOwnLatchTimeIsTheSameSample) {
   const Scenario sc = Scenario::builtIn();
   for (TimeNs t : {secToNs(1.0), secToNs(33.33), secToNs(101.27)}) {

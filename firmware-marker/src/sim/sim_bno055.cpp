@@ -387,6 +387,8 @@ void SimBno055::writeOne(TimeNs now, uint8_t reg, uint8_t value) {
 
 std::optional<TimeNs> SimBno055::latchTime() const {
   std::lock_guard lock(mutex_);
+  // A scenario clock glitch: the sample's time is wrong, not the sample.
+  if (latch_) return *latch_ + scenario_.timestampGlitch(FaultKind::kImuTimestampGlitch, *latch_ - options_.epoch);
   return latch_;
 }
 

@@ -54,7 +54,8 @@ Result<std::optional<Frame>> SimSource::next(int timeoutMs) {
   f.width = image->cols;
   f.height = image->rows;
   f.stride = static_cast<int>(image->step[0]);
-  f.captureTimeNs = epochNs_ + due;
+  // A scenario clock glitch stamps the frame wrongly; the image is the true one.
+  f.captureTimeNs = epochNs_ + due + renderer_.scenario().timestampGlitch(FaultKind::kCameraTimestampGlitch, due);
   f.index = k;
   f.exposureUs = static_cast<uint32_t>(std::lround(r.exposureUs));
   f.analogueGain = static_cast<float>(r.analogueGain);

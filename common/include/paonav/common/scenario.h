@@ -103,6 +103,16 @@ enum class FaultKind {
   kImuSelfReset,      // the BNO055 resets itself to CONFIG mode
   kImuFrozenOutput,   // the quaternion registers stop updating for `duration`
   kCameraBlackout,    // the camera delivers black frames for `duration`
+  // The IMU's orientation turns away from the truth at `rateDegS` about
+  // `axisR` (in R) for `duration`, and keeps the angle reached afterwards; its
+  // gyro reports the same turn, so the stream is consistent with itself (a
+  // spoofed or broken IMU that only the camera can contradict).
+  kImuDrift,
+  // A device clock glitch: samples latched (IMU) or exposed (camera) within
+  // [at, at + duration) carry a capture time `ahead` later than the truth.
+  // A duration shorter than one sample period glitches one sample.
+  kImuTimestampGlitch,
+  kCameraTimestampGlitch,
 };
 const char* faultKindName(FaultKind kind);
 Result<FaultKind> parseFaultKind(const std::string& name);
@@ -112,6 +122,9 @@ struct FaultEvent {
   TimeNs at = 0;
   TimeNs duration = 0;
   int count = 1;
+  double rateDegS = 0.0;          // kImuDrift: deg/s
+  Vec3 axisR = Vec3::UnitZ();     // kImuDrift: unit axis in R (z: heading, the IMUPLUS failure)
+  TimeNs ahead = 0;               // k*TimestampGlitch: added to the capture time, ns
 };
 
 // The plan: which hip and its native (pre-reorientation) acetabular orientation.
@@ -215,6 +228,8 @@ class Scenario {
   // The faults active at t (duration > 0) or firing in [from, to) (instant ones).
   std::vector<FaultEvent> faultsBetween(TimeNs from, TimeNs to) const;
   bool faultActive(FaultKind kind, TimeNs t) const;
+  // The capture-time error of a sample taken at t (k*TimestampGlitch), ns.
+  TimeNs timestampGlitch(FaultKind kind, TimeNs t) const;
 
  private:
   struct Key {
