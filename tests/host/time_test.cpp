@@ -136,5 +136,42 @@ TEST(ClockOffset, ANewSessionResetsAndBadProbesChangeNothing) {
   EXPECT_EQ(est.resets(), 1u);
 }
 
+// A probe sent at host time `host` to a device whose clock is host + offset,
+// over a symmetric path of one-way delay `delay`.
+ClockProbe honestProbe(TimeNs host, TimeNs offset, TimeNs delay) {
+  return {host, host + delay + offset, host + 2 * delay};
+}
+
+TEST(ClockOffset, OneBadEchoIsNeverTheEstimateHoweverShortItsRoundTrip) {
+  const TimeNs offset = 5 * kNsPerSec;
+  ClockOffsetEstimator est;
+  TimeNs host = kNsPerSec;
+  for (int i = 0; i < 10; ++i, host += 250 * kNsPerMs) ASSERT_TRUE(est.addProbe(1, honestProbe(host, offset, 2 * kNsPerMs)).ok());
+  // The shortest round trip of the window, with a device time 3 s off: a
+  // plain minimum-RTT filter would take it for the next 32 probes.
+  ASSERT_TRUE(est.addProbe(1, {host, host + 100'000 + offset + 3 * kNsPerSec, host + 200'000}).ok());
+  for (int i = 0; i < 3; ++i) {
+    host += 250 * kNsPerMs;
+    const auto e = est.estimate();
+    ASSERT_TRUE(e.has_value());
+    EXPECT_LE(std::abs(e->offsetNs - offset), 2 * kNsPerMs) << "probe " << i;
+    EXPECT_EQ(e->disagreeing, 1u);
+    ASSERT_TRUE(est.addProbe(1, honestProbe(host, offset, 2 * kNsPerMs)).ok());
+  }
+}
+
+TEST(ClockOffset, ARealClockStepWinsOnceItsProbesOutnumberTheOldOnes) {
+  ClockOffsetEstimator est(ClockOffsetOptions{.window = 8});
+  TimeNs host = kNsPerSec;
+  for (int i = 0; i < 8; ++i, host += 250 * kNsPerMs) ASSERT_TRUE(est.addProbe(1, honestProbe(host, 0, kNsPerMs)).ok());
+  // The device clock jumped by 400 ms without a restart (same session).
+  int probesToSwitch = 0;
+  for (int i = 1; i <= 8; ++i, host += 250 * kNsPerMs) {
+    ASSERT_TRUE(est.addProbe(1, honestProbe(host, 400 * kNsPerMs, kNsPerMs)).ok());
+    if (probesToSwitch == 0 && std::abs(est.estimate()->offsetNs - 400 * kNsPerMs) < 2 * kNsPerMs) probesToSwitch = i;
+  }
+  EXPECT_EQ(probesToSwitch, 5) << "a strict majority of the 8-probe window";
+}
+
 }  // namespace
 }  // namespace paonav::host

@@ -8,6 +8,15 @@
 // adds delay, so the probe with the smallest RTT in a sliding window is the
 // best estimate (minimum-RTT filter, as NTP's clock filter does).
 //
+// The device writes the echo's time, so one echo can lie (a clock glitch,
+// a device that answers from a stale register). An honest probe's interval
+// [offset - rtt/2, offset + rtt/2] contains the true offset, so honest
+// probes' intervals overlap; the minimum-RTT probe is taken only among the
+// largest group of probes that agree with each other (within slack and the
+// clocks' drift between them). One bad echo, however short its round trip,
+// agrees with nobody and is never the estimate; a real clock step wins once
+// its probes outnumber the older ones in the window.
+//
 // A device restart (a new session id in its headers) starts a new clock, so
 // the window is reset.
 
@@ -23,6 +32,10 @@ namespace paonav::host {
 struct ClockOffsetOptions {
   size_t window = 32;          // probes kept
   double maxRttS = 0.5;        // probes with a longer round trip are rejected
+  // Two probes agree when their offsets differ by at most half of each RTT,
+  // plus this slack, plus driftPpm of the time between them.
+  double agreementSlackMs = 1.0;
+  double driftPpm = 200.0;     // crystal oscillators: tens of ppm each
 };
 
 struct ClockProbe {
@@ -36,6 +49,7 @@ struct ClockOffsetEstimate {
   TimeNs uncertaintyNs = 0;    // half the minimum RTT, ns
   TimeNs minRttNs = 0;
   size_t probes = 0;           // in the window
+  size_t disagreeing = 0;      // probes in the window that disagree with the estimate's group
 };
 
 class ClockOffsetEstimator {
@@ -49,7 +63,7 @@ class ClockOffsetEstimator {
   Status addProbe(uint64_t sessionId, const ClockProbe& probe);
 
   bool valid() const { return !probes_.empty(); }
-  std::optional<ClockOffsetEstimate> estimate() const;
+  std::optional<ClockOffsetEstimate> estimate() const { return estimate_; }
   // Device ns -> host ns; kPrecondition before the first probe.
   Result<TimeNs> toHost(TimeNs deviceNs) const;
   Result<TimeNs> toDevice(TimeNs hostNs) const;
@@ -61,9 +75,13 @@ class ClockOffsetEstimator {
   struct Sample {
     TimeNs offset;
     TimeNs rtt;
+    TimeNs hostSend;
   };
+  bool agree(const Sample& a, const Sample& b) const;
+  void update();
   ClockOffsetOptions options_;
   std::deque<Sample> probes_;
+  std::optional<ClockOffsetEstimate> estimate_;
   uint64_t sessionId_ = 0;
   bool haveSession_ = false;
   uint64_t resets_ = 0;
