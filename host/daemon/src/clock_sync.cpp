@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <vector>
 
 #include "paonav/common/log.h"
 #include "paonav/common/proto_util.h"
@@ -23,20 +27,37 @@ void ClockSync::addTimeout() {
 }
 
 void ClockSync::observeOneWay(TimeNs devicePublish, TimeNs hostReceive) {
-  const TimeNs bound = devicePublish - hostReceive;
+  TimeNs bound = 0;
+  // A publish time near the int64 limits is no offset at all.
+  if (__builtin_sub_overflow(devicePublish, hostReceive, &bound)) return;
   std::lock_guard lock(mutex_);
-  if (!haveOneWay_ || bound > oneWay_) oneWay_ = bound;
-  haveOneWay_ = true;
+  oneWay_.push_back({hostReceive, bound});
+  while (oneWay_.size() > options_.oneWayMaxKept ||
+         (oneWay_.size() > 1 && hostReceive - oneWay_.front().receive > options_.oneWayWindow))
+    oneWay_.pop_front();
+  updateOneWayLocked();
+}
+
+void ClockSync::updateOneWayLocked() {
+  haveOneWay_ = !oneWay_.empty();
+  if (!haveOneWay_) return;
+  std::vector<TimeNs> bounds;
+  bounds.reserve(oneWay_.size());
+  for (const OneWay& o : oneWay_) bounds.push_back(o.bound);
+  // The rank-th largest (the smallest, while fewer are in the window).
+  const size_t k = std::min(std::max<size_t>(options_.oneWayRank, 1), bounds.size()) - 1;
+  std::nth_element(bounds.begin(), bounds.begin() + static_cast<std::ptrdiff_t>(k), bounds.end(), std::greater<>());
+  oneWayBound_ = bounds[k];
 }
 
 void ClockSync::reset() {
   std::lock_guard lock(mutex_);
   estimator_.reset();
+  oneWay_.clear();
   haveOneWay_ = false;
 }
 
-ClockEstimate ClockSync::estimate() const {
-  std::lock_guard lock(mutex_);
+ClockEstimate ClockSync::estimateLocked() const {
   ClockEstimate e;
   e.probes = probeCount_;
   e.timeouts = timeoutCount_;
@@ -45,18 +66,75 @@ ClockEstimate ClockSync::estimate() const {
     e.fromProbes = true;
     e.offsetNs = best->offsetNs;
     e.uncertaintyNs = best->uncertaintyNs;
+    e.disagreeingProbes = best->disagreeing;
   } else if (haveOneWay_) {
     e.valid = true;
-    e.offsetNs = oneWay_;
+    e.offsetNs = oneWayBound_;
   }
   return e;
 }
 
+ClockEstimate ClockSync::estimate() const {
+  std::lock_guard lock(mutex_);
+  return estimateLocked();
+}
+
 TimeNs ClockSync::toHost(TimeNs deviceTime) const { return deviceTime - estimate().offsetNs; }
+
+std::optional<ClockChange> ClockSync::takeChange() {
+  std::lock_guard lock(mutex_);
+  const ClockEstimate now = estimateLocked();
+  // Reset (a restart, or a re-learn after a run of refused timestamps): the
+  // next valid estimate is compared with the last one reported, so a step
+  // across the reset is reported too.
+  if (!now.valid) return std::nullopt;
+  const TimeNs step = now.offsetNs - reported_.offsetNs;
+  if (reported_.valid && now.fromProbes == reported_.fromProbes && std::abs(step) < options_.reportStep)
+    return std::nullopt;
+  ClockChange c{reported_.valid, reported_.offsetNs, now.offsetNs, reported_.fromProbes, now.fromProbes};
+  if (reported_.valid && std::abs(step) >= options_.reportStep) ++steps_;
+  reported_ = now;
+  return c;
+}
+
+uint64_t ClockSync::steps() const {
+  std::lock_guard lock(mutex_);
+  return steps_;
+}
+
+std::string ClockChange::describe() const {
+  auto ms = [](TimeNs ns) {
+    char b[40];
+    std::snprintf(b, sizeof(b), "%+.1f ms", nsToMs(ns));
+    return std::string(b);
+  };
+  auto source = [](bool probes) { return probes ? std::string("clock probes") : std::string("one-way bound"); };
+  if (!wasValid) return "offset " + ms(toNs) + " (" + source(toProbes) + ")";
+  return "offset " + ms(fromNs) + " (" + source(fromProbes) + ") -> " + ms(toNs) + " (" + source(toProbes) + ")";
+}
 
 ClockProber::ClockProber(std::string endpoint, ClockSync* sync, double periodMs, double timeoutMs, SocketOptions options)
     : endpoint_(std::move(endpoint)), options_(std::move(options)), sync_(sync), periodMs_(periodMs), timeoutMs_(timeoutMs) {
   if (!endpoint_.empty()) thread_ = std::thread([this] { run(); });
+}
+
+void ClockProber::keep(std::vector<SocketEvent> events) {
+  if (events.empty()) return;
+  std::lock_guard lock(eventsMutex_);
+  for (auto& e : events) {
+    if (events_.size() >= kMaxEvents) {
+      ++eventsDropped_;
+      continue;
+    }
+    events_.push_back(std::move(e));
+  }
+}
+
+std::vector<SocketEvent> ClockProber::takeEvents(uint64_t* dropped) {
+  std::lock_guard lock(eventsMutex_);
+  if (dropped) *dropped += eventsDropped_;
+  eventsDropped_ = 0;
+  return std::exchange(events_, {});
 }
 
 ClockProber::~ClockProber() {
@@ -70,6 +148,10 @@ void ClockProber::run() {
     PAONAV_LOG(kError, "clock") << req.error().describe();
     return;
   }
+  // After req: destroyed first, while the socket it watches is still open.
+  auto monitor = SocketMonitor::attach(req->socket());
+  if (!monitor.ok()) PAONAV_LOG(kWarn, "clock") << endpoint_ << ": " << monitor.error().describe();
+  else (void)req->reconnect();  // the first handshake, watched
   const auto& clock = MonotonicClock::instance();
   uint64_t id = 0;
   bool warnedTimeout = false;
@@ -97,6 +179,7 @@ void ClockProber::run() {
       }
       warnedTimeout = true;
     }
+    if (monitor.ok()) keep(monitor->drain());
     // Sleep in small steps so that shutdown is quick.
     const TimeNs next = start + msToNs(periodMs_);
     while (!stop_ && clock.now() < next)
