@@ -50,6 +50,8 @@ Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc) {
   c.maxImuAgeMs = r.number("input.max_imu_age_ms", c.maxImuAgeMs, {10, 60000});
   c.maxSequenceJump = static_cast<int>(r.integer("input.max_sequence_jump", c.maxSequenceJump, {1, 1 << 30}));
   c.rejectRun = static_cast<int>(r.integer("input.reject_run", c.rejectRun, {1, 100000}));
+  c.rejectWindow = static_cast<int>(r.integer("input.reject_window", c.rejectWindow, {2, 100000}));
+  c.rejectShare = r.number("input.reject_share", c.rejectShare, {0.01, 1.0});
   c.frozenTimeoutMs = r.number("input.frozen_timeout_ms", c.frozenTimeoutMs, {20, 60000});
   c.frozenMinRateDegS = r.number("input.frozen_min_rate_deg_s", c.frozenMinRateDegS, {0.01, 1000});
 

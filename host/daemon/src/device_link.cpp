@@ -1,7 +1,9 @@
 #include "paonav/daemon/device_link.h"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <limits>
 
 namespace paonav::daemon {
 namespace {
@@ -103,6 +105,7 @@ Admission DeviceLink::admit(const std::string& topic, const v1::Header& header, 
     a.reason = "capture time " + secondsText(ahead) + " in the past";
     a.eventKind = "timestamp_rejected";
     ++rejectedRun_;
+    countRecent(true);
     lastRejectReason_ = a.reason;
     return a;
   }
@@ -145,12 +148,40 @@ Admission DeviceLink::admit(const std::string& topic, const v1::Header& header, 
 void DeviceLink::accepted(TimeNs now) {
   lastData_ = now;
   rejectedRun_ = 0;
+  countRecent(false);
+  // Only a completed handshake delivers a sample.
+  dataProblem_.clear();
 }
 
 void DeviceLink::reject(const std::string& reason) {
   ++rejected_;
   ++rejectedRun_;
+  countRecent(true);
   lastRejectReason_ = reason;
+}
+
+void DeviceLink::countRecent(bool rejected) {
+  if (policy_.rejectWindow <= 0) return;
+  recent_.push_back(rejected);
+  recentRejected_ += rejected ? 1 : 0;
+  while (recent_.size() > static_cast<size_t>(policy_.rejectWindow)) {
+    recentRejected_ -= recent_.front() ? 1 : 0;
+    recent_.pop_front();
+  }
+}
+
+int DeviceLink::rejectedRecentlyLimit() const {
+  if (policy_.rejectWindow <= 0) return std::numeric_limits<int>::max();
+  // At least one: a share so small that it rounds to none must not flag every rejection.
+  return std::max(1, static_cast<int>(std::ceil(policy_.rejectShare * policy_.rejectWindow - 1e-9)));
+}
+
+void DeviceLink::setTransportProblem(LinkSocket socket, std::string text) {
+  (socket == LinkSocket::kData ? dataProblem_ : controlProblem_) = std::move(text);
+}
+
+void DeviceLink::clearTransportProblem(LinkSocket socket) {
+  (socket == LinkSocket::kData ? dataProblem_ : controlProblem_).clear();
 }
 
 void DeviceLink::unpin() {
@@ -159,8 +190,10 @@ void DeviceLink::unpin() {
 }
 
 std::string DeviceLink::rejectionText() const {
-  return name_ + ": " + std::to_string(rejectedRun_) + " samples in a row rejected" +
-         (lastRejectReason_.empty() ? "" : ": " + lastRejectReason_);
+  const std::string last = lastRejectReason_.empty() ? "" : ": " + lastRejectReason_;
+  if (rejectedInARow()) return name_ + ": " + std::to_string(rejectedRun_) + " samples in a row rejected" + last;
+  return name_ + ": " + std::to_string(recentRejected_) + " of the last " + std::to_string(recent_.size()) +
+         " samples rejected (limit " + std::to_string(rejectedRecentlyLimit()) + ")" + last;
 }
 
 void DeviceLink::setHealth(const v1::DeviceHealth& health, TimeNs now) {

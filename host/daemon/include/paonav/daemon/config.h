@@ -84,6 +84,10 @@ struct DaemonConfig {
   double maxImuAgeMs = 500.0;
   int maxSequenceJump = 1000;      // larger forward jumps within a session are refused
   int rejectRun = 25;              // data samples refused in a row: not live
+  // At least rejectShare of the last rejectWindow data samples refused: not
+  // live (one bad sample in two never makes a run).
+  int rejectWindow = 50;
+  double rejectShare = 0.2;
   // The IMU quaternion bit-identical this long while the gyro reports at
   // least frozenMinRateDegS: the IMU's fusion is frozen, not live.
   double frozenTimeoutMs = 300.0;

@@ -12,9 +12,18 @@
 // Data samples go through admit() (identity, sequence, time window), then
 // the caller either accepted() them (the pipeline took them) or reject()s
 // them with a reason. A run of rejections is a condition of its own: the
-// link is not live and the reason names the last cause.
+// link is not live and the reason names the last cause. So is a share of
+// rejections over the last samples: one bad sample in two never makes a run,
+// yet a stream where half the samples are refused is not one to trust (on a
+// plaintext link the refused half may be the real device's, pushed out of
+// sequence by an injector's).
+//
+// A failed transport handshake on one of the device's sockets (a rogue
+// server on its port, a device that refuses paonavd's key; from the socket
+// monitor) is kept per socket and named while the link is down.
 
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <string>
 
@@ -37,7 +46,12 @@ struct LinkPolicy {
   TimeNs maxAgeNs = 500 * kNsPerMs;     // ... and lag it by this much
   uint64_t maxSequenceJump = 1000;      // a larger forward jump within a session is refused once
   int rejectRun = 25;                   // this many data samples refused in a row: not live
+  // ... or at least rejectShare of the last rejectWindow data samples refused.
+  int rejectWindow = 50;
+  double rejectShare = 0.2;
 };
+
+enum class LinkSocket { kData, kControl };
 
 // The outcome of admit(): the verdict and, when not accepted, why.
 struct Admission {
@@ -104,10 +118,25 @@ class DeviceLink {
   double lastDataAgeMs(TimeNs now) const { return lastData_ < 0 ? -1.0 : nsToMs(now - lastData_); }
   // Data samples refused since the last accepted one, and the last reason.
   int rejectedRun() const { return rejectedRun_; }
-  bool rejectedTooOften() const { return rejectedRun_ >= policy_.rejectRun; }
+  bool rejectedInARow() const { return rejectedRun_ >= policy_.rejectRun; }
+  // Refused among the last rejectWindow data samples (accepted or refused).
+  int rejectedRecently() const { return recentRejected_; }
+  int rejectedRecentlyLimit() const;
+  // A run, or too large a share of the recent samples.
+  bool rejectedTooOften() const { return rejectedInARow() || recentRejected_ >= rejectedRecentlyLimit(); }
   const std::string& lastRejectReason() const { return lastRejectReason_; }
-  // "marker: 25 samples in a row rejected: capture time 3.2 s in the future"
+  // "marker: 25 samples in a row rejected: capture time 3.2 s in the future",
+  // "marker: 25 of the last 50 samples rejected (limit 10): sequence 7 before 9"
   std::string rejectionText() const;
+
+  // The socket monitor's word on one of the device's sockets: a failed
+  // handshake ("handshake failed: server key does not match the pinned
+  // key"), cleared by a successful one or an accepted sample (data socket).
+  void setTransportProblem(LinkSocket socket, std::string text);
+  void clearTransportProblem(LinkSocket socket);
+  const std::string& transportProblem(LinkSocket socket) const {
+    return socket == LinkSocket::kData ? dataProblem_ : controlProblem_;
+  }
   v1::HealthLevel healthLevel() const { return healthLevel_; }
   const std::string& healthMessage() const { return healthMessage_; }
   const std::string& healthState() const { return healthState_; }
@@ -124,6 +153,7 @@ class DeviceLink {
  private:
   LinkVerdict checkIdentity(const v1::Header& header, Admission* a);
   void refuse(Admission* a, std::string reason, std::string kind);
+  void countRecent(bool rejected);
 
   std::string name_;
   LinkPolicy policy_;
@@ -137,7 +167,10 @@ class DeviceLink {
   std::map<std::string, uint64_t> jumpCandidate_;  // a refused jump; continuing it re-synchronises
   TimeNs lastData_ = -1;
   int rejectedRun_ = 0;
+  std::deque<bool> recent_;  // the last rejectWindow data samples: true = refused
+  int recentRejected_ = 0;
   std::string lastRejectReason_;
+  std::string dataProblem_, controlProblem_;
   uint64_t messages_ = 0, dropped_ = 0, rejected_ = 0, restarts_ = 0;
   uint64_t identityAlarms_ = 0, timeRejected_ = 0, sequenceJumps_ = 0;
   v1::HealthLevel healthLevel_ = v1::HEALTH_LEVEL_UNSPECIFIED;
