@@ -16,7 +16,7 @@ add_library(paonav::openigtlink ALIAS paonav_openigtlink)
 add_library(paonav_daemon_core STATIC
   src/config.cpp src/intrinsics_file.cpp src/jpeg_decoder.cpp src/device_link.cpp
   src/clock_sync.cpp src/state_store.cpp src/calibration_session.cpp src/workflow.cpp
-  src/workflow_state.cpp src/audit_log.cpp src/daemon.cpp src/daemon_inputs.cpp src/daemon_audit.cpp
+  src/workflow_state.cpp src/audit_log.cpp src/daemon.cpp src/daemon_inputs.cpp src/daemon_audit.cpp src/daemon_links.cpp
   src/igtl_server.cpp src/nav_detection.cpp src/frame_timing.cpp)
 add_library(paonav::daemon_core ALIAS paonav_daemon_core)
 target_include_directories(paonav_daemon_core PUBLIC include)

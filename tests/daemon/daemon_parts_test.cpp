@@ -156,6 +156,49 @@ TEST(DeviceLinkGuard, OnlyAcceptedSamplesKeepTheLinkUpAndARunOfRejectionsIsNamed
   EXPECT_FALSE(l.stale(t + 120 * kNsPerMs, 150 * kNsPerMs));
 }
 
+TEST(DeviceLinkGuard, OneBadSampleInTwoTakesLiveAwayByItsShareThoughItNeverMakesARun) {
+  DeviceLink l("marker");  // defaults: 20 % of the last 50
+  TimeNs t = kNsPerSec;
+  uint64_t seq = 1;
+  int flaggedAfter = -1;
+  for (int i = 0; i < 40; ++i, t += 10 * kNsPerMs) {
+    if (i % 2 == 0) {
+      ASSERT_TRUE(l.admit("imu", stamped(1, seq++), t, t).accepted());
+      l.accepted(t);
+    } else {
+      EXPECT_FALSE(l.admit("imu", stamped(1, seq++), t + 3 * kNsPerSec, t).accepted());
+    }
+    EXPECT_LE(l.rejectedRun(), 1);
+    if (flaggedAfter < 0 && l.rejectedTooOften()) flaggedAfter = i + 1;
+  }
+  EXPECT_EQ(flaggedAfter, 20) << "the 10th refusal of 20 samples reaches 20 % of 50";
+  EXPECT_FALSE(l.rejectedInARow());
+  EXPECT_FALSE(l.stale(t, 150 * kNsPerMs)) << "samples are still accepted: the link is up, but not trusted";
+  EXPECT_EQ(l.rejectionText(), "marker: 20 of the last 40 samples rejected (limit 10): capture time 3 s in the future");
+  // Clean samples push the refusals out of the window.
+  int clearedAfter = -1;
+  for (int i = 0; i < 50; ++i, t += 10 * kNsPerMs) {
+    ASSERT_TRUE(l.admit("imu", stamped(1, seq++), t, t).accepted());
+    l.accepted(t);
+    if (clearedAfter < 0 && !l.rejectedTooOften()) clearedAfter = i + 1;
+  }
+  EXPECT_EQ(clearedAfter, 32) << "9 refusals left of the last 50";
+}
+
+TEST(DeviceLinkGuard, AFailedHandshakeIsNamedUntilASampleOrAHandshakeSucceeds) {
+  DeviceLink l("marker");
+  l.setTransportProblem(LinkSocket::kData, "marker handshake failed: server key does not match the pinned key");
+  l.setTransportProblem(LinkSocket::kControl, "marker control handshake failed");
+  EXPECT_EQ(l.transportProblem(LinkSocket::kData), "marker handshake failed: server key does not match the pinned key");
+  const TimeNs t = kNsPerSec;
+  ASSERT_TRUE(l.admit("imu", stamped(1, 1), t, t).accepted());
+  l.accepted(t);
+  EXPECT_TRUE(l.transportProblem(LinkSocket::kData).empty()) << "a sample only comes through a good handshake";
+  EXPECT_FALSE(l.transportProblem(LinkSocket::kControl).empty()) << "the control socket is another connection";
+  l.clearTransportProblem(LinkSocket::kControl);
+  EXPECT_TRUE(l.transportProblem(LinkSocket::kControl).empty());
+}
+
 TEST(DeviceLinkGuard, AWildSequenceJumpIsRefusedOnceAndADeviceThatSkippedResynchronises) {
   LinkPolicy p;
   p.maxSequenceJump = 100;
@@ -264,14 +307,82 @@ TEST(ClockSync, KeepsTheProbeWithTheSmallestRoundTrip) {
 TEST(ClockSync, UsesAOneWayBoundUntilTheFirstProbe) {
   ClockSync c;
   EXPECT_FALSE(c.estimate().valid);
-  c.observeOneWay(msToNs(1000), msToNs(997));  // transit 3 ms -> bound 3 ms
-  c.observeOneWay(msToNs(2000), msToNs(1995.5));
+  // Bounds (publish - receive) 3, 4.5, 4 and 2 ms: the offset minus each
+  // message's transit; the third largest stands for the shortest transit.
+  c.observeOneWay(msToNs(1000), msToNs(997));
+  c.observeOneWay(msToNs(1010), msToNs(1005.5));
+  c.observeOneWay(msToNs(1020), msToNs(1016));
+  c.observeOneWay(msToNs(1030), msToNs(1028));
   const auto e = c.estimate();
   ASSERT_TRUE(e.valid);
   EXPECT_FALSE(e.fromProbes);
-  EXPECT_NEAR(nsToMs(e.offsetNs), 4.5, 1e-6);
+  EXPECT_NEAR(nsToMs(e.offsetNs), 3.0, 1e-6);
   c.reset();
   EXPECT_FALSE(c.estimate().valid);
+}
+
+// One-way observations every 10 ms of a device 7 ms ahead of the host, with
+// a transit of 1 ms, from host time `from` for `count` samples.
+TimeNs observeHonest(ClockSync& c, TimeNs from, int count, TimeNs offset = msToNs(7)) {
+  TimeNs t = from;
+  for (int i = 0; i < count; ++i, t += msToNs(10)) c.observeOneWay(t - msToNs(1) + offset, t);
+  return t;
+}
+
+TEST(ClockSync, OneFarFuturePublishTimeDoesNotMoveTheOneWayBound) {
+  ClockSync c;
+  TimeNs t = observeHonest(c, kNsPerSec, 50);
+  ASSERT_NEAR(nsToMs(c.estimate().offsetNs), 6.0, 1e-6);
+  // The largest bound ever seen would make every later sample 10 s old.
+  c.observeOneWay(t + 10 * kNsPerSec, t);
+  EXPECT_NEAR(nsToMs(c.estimate().offsetNs), 6.0, 1e-6);
+  // Even a few of them (fewer than the rank) change nothing.
+  c.observeOneWay(t + 300 * kNsPerMs, t + msToNs(1));
+  EXPECT_NEAR(nsToMs(c.estimate().offsetNs), 6.0, 1e-6);
+  t = observeHonest(c, t + msToNs(10), 10);
+  EXPECT_NEAR(nsToMs(c.estimate().offsetNs), 6.0, 1e-6);
+}
+
+TEST(ClockSync, WhatPoisonsTheOneWayBoundLeavesWithItsWindow) {
+  ClockSyncOptions o;
+  o.oneWayWindow = kNsPerSec;
+  ClockSync c(o);
+  TimeNs t = observeHonest(c, kNsPerSec, 50);
+  // A burst of bad publish times (more than the rank ignores) moves it...
+  for (int i = 0; i < 5; ++i) c.observeOneWay(t + 400 * kNsPerMs, t + i);
+  EXPECT_GT(nsToMs(c.estimate().offsetNs), 390.0);
+  // ... until they are older than the window.
+  t = observeHonest(c, t + msToNs(10), 99);
+  EXPECT_GT(nsToMs(c.estimate().offsetNs), 390.0) << "still within the window";
+  observeHonest(c, t, 5);
+  EXPECT_NEAR(nsToMs(c.estimate().offsetNs), 6.0, 1e-6);
+}
+
+TEST(ClockSync, StepsOfTheEstimateAreReportedOnceAndJitterIsNot) {
+  ClockSync c;
+  EXPECT_FALSE(c.takeChange().has_value()) << "nothing learnt yet";
+  TimeNs t = observeHonest(c, kNsPerSec, 20);
+  auto first = c.takeChange();
+  ASSERT_TRUE(first.has_value());
+  EXPECT_FALSE(first->wasValid);
+  EXPECT_EQ(first->describe(), "offset +6.0 ms (one-way bound)");
+  t = observeHonest(c, t, 20, msToNs(9));  // 2 ms of jitter: below the report step
+  EXPECT_FALSE(c.takeChange().has_value());
+  EXPECT_EQ(c.steps(), 0u);
+  // The device clock stepped by 800 ms: re-learnt after a reset, and reported across it.
+  c.reset();
+  observeHonest(c, t, 5, msToNs(807));
+  auto step = c.takeChange();
+  ASSERT_TRUE(step.has_value());
+  EXPECT_TRUE(step->wasValid);
+  EXPECT_EQ(step->describe(), "offset +6.0 ms (one-way bound) -> +806.0 ms (one-way bound)");
+  EXPECT_FALSE(c.takeChange().has_value());
+  EXPECT_EQ(c.steps(), 1u);
+  // Probes taking over are a change of source.
+  c.addProbe(t, t + msToNs(806.5), t + msToNs(806.5), t + msToNs(1), 1);
+  auto probes = c.takeChange();
+  ASSERT_TRUE(probes.has_value());
+  EXPECT_TRUE(probes->toProbes);
 }
 
 TEST(StateStore, RoundTripsEveryRecordAtomically) {
@@ -402,6 +513,14 @@ TEST(DaemonConfig, ErrorsNameTheKey) {
   auto c = readDaemonConfig(*doc);
   ASSERT_FALSE(c.ok());
   EXPECT_NE(c.error().message.find("input.stale_timeout_ms"), std::string::npos) << c.error().message;
+  auto share = parseToml("[input]\nreject_window = 20\nreject_share = 0.5\n", "t.toml");
+  auto c3 = readDaemonConfig(*share);
+  ASSERT_TRUE(c3.ok()) << c3.error().describe();
+  EXPECT_EQ(c3->rejectWindow, 20);
+  EXPECT_DOUBLE_EQ(c3->rejectShare, 0.5);
+  auto noShare = readDaemonConfig(*parseToml("[input]\nreject_share = 0\n", "t.toml"));
+  ASSERT_FALSE(noShare.ok()) << "a share of 0 would flag every refusal";
+  EXPECT_NE(noShare.error().message.find("input.reject_share"), std::string::npos) << noShare.error().message;
   auto typo = parseToml("[plan]\nsidee = \"left\"\n", "t.toml");
   auto c2 = readDaemonConfig(*typo);
   ASSERT_FALSE(c2.ok());

@@ -51,6 +51,8 @@ Daemon::Daemon(DaemonConfig config, PipelineFactory factory, const Clock& clock)
   p.maxFutureNs = msToNs(config_.maxFutureMs);
   p.maxSequenceJump = static_cast<uint64_t>(config_.maxSequenceJump);
   p.rejectRun = config_.rejectRun;
+  p.rejectWindow = config_.rejectWindow;
+  p.rejectShare = config_.rejectShare;
   p.maxAgeNs = msToNs(config_.maxImuAgeMs);
   markerLink_.setPolicy(p);
   p.maxAgeNs = msToNs(config_.maxFrameAgeMs);
@@ -160,6 +162,7 @@ Status Daemon::init() {
                                                  config_.clockProbeTimeoutMs, security_.client({}, trackerKey_));
   markerProber_ = std::make_unique<ClockProber>(config_.marker.control, &markerClock_, config_.clockProbePeriodMs,
                                                 config_.clockProbeTimeoutMs, security_.client({}, markerKey_));
+  PAONAV_TRY(attachMonitors());
   if (config_.igtl.enabled) {
     PAONAV_ASSIGN_OR_RETURN(igtl_, IgtlServer::start(config_.igtl));
   }
@@ -309,6 +312,13 @@ void Daemon::publishHealth(TimeNs now) {
                                          : v1::HEALTH_LEVEL_OK);
   h.set_state(workflow_->summary());
   h.set_message(in.reason);
+  // A rogue on a control port costs the clock probes, not the samples: said here, not in `live`.
+  for (const DeviceLink* l : {&trackerLink_, &markerLink_}) {
+    const std::string& p = l->transportProblem(LinkSocket::kControl);
+    if (p.empty()) continue;
+    if (h.level() == v1::HEALTH_LEVEL_OK) h.set_level(v1::HEALTH_LEVEL_DEGRADED);
+    h.set_message(h.message() + (h.message().empty() ? "" : "; ") + p);
+  }
   if (!auditProblem_.empty()) {
     // A warning, never a stop: the nav output does not depend on the audit trail.
     if (h.level() == v1::HEALTH_LEVEL_OK) h.set_level(v1::HEALTH_LEVEL_DEGRADED);
@@ -348,6 +358,13 @@ void Daemon::publishHealth(TimeNs now) {
   c["tracker_identity_alarms"] = trackerLink_.identityAlarms();
   c["marker_identity_alarms"] = markerLink_.identityAlarms();
   c["security_events"] = counters_.securityEvents;
+  c["tracker_handshake_failures"] = counters_.trackerHandshakeFailures;
+  c["marker_handshake_failures"] = counters_.markerHandshakeFailures;
+  c["client_handshake_failures"] = counters_.clientHandshakeFailures;
+  c["tracker_clock_steps"] = trackerClock_.steps();
+  c["marker_clock_steps"] = markerClock_.steps();
+  c["tracker_clock_probes_disagreeing"] = trackerClock_.estimate().disagreeingProbes;
+  c["marker_clock_probes_disagreeing"] = markerClock_.estimate().disagreeingProbes;
   c["security_events_suppressed"] = counters_.securityEventsSuppressed;
   if (security_.curve()) {
     if (auto zap = ZapHandler::instance(); zap.ok()) {
@@ -405,6 +422,8 @@ Status Daemon::run(const std::atomic<bool>* stop) {
     drainMarker(now);  // samples that arrived while the frame was processed
     serveCommands();
     drainSecurityEvents();
+    drainSocketEvents(now);
+    reportClockChanges(now);
     now = clock_.now();
     healLinks(now);
     // The IMU drives the nav output; when it is silent a timer keeps the

@@ -71,7 +71,7 @@ bool Daemon::admitted(DeviceLink& link, ClockSync& clock, const Admission& a, Ti
     // Without clock probes the offset is a one-way bound taken from the data
     // itself; a run of refused timestamps may mean the bound was set by a
     // bad first sample: learn it again.
-    if (a.eventKind == "timestamp_rejected" && link.rejectedTooOften() && !clock.estimate().fromProbes) clock.reset();
+    if (a.eventKind == "timestamp_rejected" && link.rejectedInARow() && !clock.estimate().fromProbes) clock.reset();
   }
   return false;
 }
@@ -104,8 +104,11 @@ InputCondition Daemon::inputCondition(TimeNs now) const {
         c.untrusted = true;
         reasons.push_back(l->rejectionText());
       } else if (stale) {
-        std::string r = l->everHeard() ? l->name() + " silent for " + msText(l->lastDataAgeMs(now))
-                                       : "no data from the " + l->name() + " yet";
+        // A failed handshake says why the link is silent better than its age does.
+        const std::string& problem = l->transportProblem(LinkSocket::kData);
+        std::string r = !problem.empty() ? problem
+                        : l->everHeard() ? l->name() + " silent for " + msText(l->lastDataAgeMs(now))
+                                         : "no data from the " + l->name() + " yet";
         if (l->rejectedRun() > 0) r += " (" + std::to_string(l->rejectedRun()) + " rejected: " + l->lastRejectReason() + ")";
         reasons.push_back(r);
       }

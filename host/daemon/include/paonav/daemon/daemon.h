@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -23,6 +24,7 @@
 #include "paonav/common/clock.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/common/result.h"
+#include "paonav/common/socket_monitor.h"
 #include "paonav/common/transport.h"
 #include "paonav/daemon/audit_log.h"
 #include "paonav/daemon/clock_sync.h"
@@ -65,6 +67,8 @@ struct DaemonCounters {
   uint64_t framesSizeRefused = 0;   // another frame size while tracking: refused, never rebuilt
   uint64_t imuEpochChanges = 0;     // BNO055 fusion restarts seen (ImuSample.fusion_epoch)
   uint64_t securityEvents = 0, securityEventsSuppressed = 0;
+  // Failed handshakes seen by the socket monitors: on a device's sockets, on paonavd's servers.
+  uint64_t trackerHandshakeFailures = 0, markerHandshakeFailures = 0, clientHandshakeFailures = 0;
 };
 
 class Daemon {
@@ -118,6 +122,23 @@ class Daemon {
   Status loadSecurity();
   // ZAP refusals (taken from the handler's thread) into securityEvent.
   void drainSecurityEvents();
+  // Socket monitors (daemon_links.cpp): a failed handshake on a device's
+  // socket becomes that link's transport problem (named in the reason while
+  // the link is down) and a `handshake_failed` security event; on paonavd's
+  // own servers, a security event. The loss of an established device
+  // connection is a `peer_disconnected` event.
+  struct SocketSource {
+    DeviceLink* link;   // null: one of paonavd's servers
+    LinkSocket socket;
+    std::string label;  // "marker", "tracker control", "nav", ...
+    bool client;        // paonavd connects out with a pinned server key
+  };
+  Status attachMonitors();
+  void drainSocketEvents(TimeNs now);
+  void onSocketEvent(const SocketSource& source, const SocketEvent& e, TimeNs now);
+  // A step of a device clock offset (ClockSync::takeChange) is a
+  // `clock_offset_changed` security event; learning it is logged.
+  void reportClockChanges(TimeNs now);
 
   DaemonConfig config_;
   LinkSecurity security_;
@@ -132,6 +153,9 @@ class Daemon {
   std::optional<Replier> commands_;
   std::optional<Subscriber> trackerSub_, markerSub_;
   TimeNs trackerReconnect_ = 0, markerReconnect_ = 0;  // last heal attempt, host ns
+  // After the sockets they watch: destroyed first.
+  std::optional<SocketMonitor> trackerSubMonitor_, markerSubMonitor_, navMonitor_, commandMonitor_;
+  std::map<std::string, bool> socketUp_;  // per SocketSource label: a handshake succeeded, no disconnect since
   DeviceLink trackerLink_{"tracker"}, markerLink_{"marker"};
   ClockSync trackerClock_, markerClock_;
   std::unique_ptr<ClockProber> trackerProber_, markerProber_;
