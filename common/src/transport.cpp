@@ -67,6 +67,22 @@ Result<std::string> bindSocket(zmq::socket_t& s, const std::string& endpoint) {
   }
 }
 
+Status reconnectEndpoints(zmq::socket_t& s, const std::vector<std::string>& endpoints) {
+  try {
+    for (const auto& e : endpoints) {
+      try {
+        s.disconnect(e);
+      } catch (const zmq::error_t&) {
+        // ENOENT: the connection was already gone; connecting again is the point.
+      }
+      s.connect(e);
+    }
+  } catch (const zmq::error_t& e) {
+    return zmqError("reconnect", e);
+  }
+  return okStatus();
+}
+
 // Receives one multipart message within timeoutMs; nullopt on timeout or
 // EINTR. Loops because a readable socket may still yield nothing (a REQ
 // socket with REQ_CORRELATE silently drops replies to earlier requests).
@@ -175,18 +191,7 @@ Result<Subscriber> Subscriber::connect(const std::vector<std::string>& endpoints
 }
 
 Status Subscriber::reconnect() {
-  try {
-    for (const auto& e : endpoints_) {
-      try {
-        socket_.disconnect(e);
-      } catch (const zmq::error_t&) {
-        // ENOENT: the connection was already gone; connecting again is the point.
-      }
-      socket_.connect(e);
-    }
-  } catch (const zmq::error_t& e) {
-    return zmqError("reconnect", e);
-  }
+  PAONAV_TRY(reconnectEndpoints(socket_, endpoints_));
   ++reconnects_;
   return okStatus();
 }
@@ -254,19 +259,7 @@ Result<Requester> Requester::connect(const std::string& endpoint, const SocketOp
   return r;
 }
 
-Status Requester::reconnect() {
-  try {
-    try {
-      socket_.disconnect(endpoint_);
-    } catch (const zmq::error_t&) {
-      // ENOENT: the connection was already gone; connecting again is the point.
-    }
-    socket_.connect(endpoint_);
-  } catch (const zmq::error_t& e) {
-    return zmqError("reconnect", e);
-  }
-  return okStatus();
-}
+Status Requester::reconnect() { return reconnectEndpoints(socket_, {endpoint_}); }
 
 Result<std::string> Requester::request(std::string_view payload, int timeoutMs) {
   try {

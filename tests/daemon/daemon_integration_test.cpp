@@ -433,14 +433,6 @@ TEST(PaonavdProcess, BadConfigurationIsAOneLineErrorNamingTheKey) {
   std::filesystem::remove_all(dir);
 }
 
-std::vector<nlohmann::json> auditEntries(const std::filesystem::path& file) {
-  std::vector<nlohmann::json> out;
-  std::istringstream in(readFile(file).valueOr(""));
-  std::string line;
-  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line, nullptr, false));
-  return out;
-}
-
 TEST_F(RunningDaemon, StateChangingCommandsAreAuditedPollingIsNot) {
   ASSERT_TRUE(pumpUntil([](const v1::NavState& s) { return s.mode() == v1::NAV_MODE_NOT_CALIBRATED; }));
   auto r = command([](v1::Command* c) {

@@ -263,10 +263,73 @@ TEST_F(TrackingDaemon, AFutureStampedFrameIsRefusedAndTheCameraStaysInUse) {
   EXPECT_TRUE(pumpUntil(liveOptical, 1.0));
 }
 
+// This fixture has no clock probes: the marker's offset is the one-way bound
+// from its publish times, which one message must not be able to move.
+TEST_F(TrackingDaemon, OneFarAheadPublishTimeNeitherShiftsNorLocksOutTheMarkersClock) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  auto before = pumpUntil(liveOptical, 1.0);
+  ASSERT_TRUE(before.has_value());
+  const double offsetMs = before->latency().marker_clock_offset_ms();
+  for (TimeNs ahead : {300 * kNsPerMs, 10 * kNsPerSec}) {
+    // A valid capture time, so the sample is admitted; only its publish time lies.
+    const TimeNs now = MonotonicClock::instance().now();
+    devices_->publishImuAt(now, orientationAt(now), now + ahead);
+    int wrong = 0, live = 0;
+    double worstOffsetMs = 0.0;
+    pumpFor(1.5, [&](const v1::NavState& s) {
+      liveMeansRight(now, 0.0, &wrong)(s);
+      live += s.live() ? 1 : 0;
+      worstOffsetMs = std::max(worstOffsetMs, std::abs(s.latency().marker_clock_offset_ms() - offsetMs));
+    });
+    EXPECT_EQ(wrong, 0) << nsToMs(ahead) << " ms: the capture-time window moved with the bad publish time";
+    EXPECT_LT(worstOffsetMs, 20.0) << nsToMs(ahead) << " ms ahead moved the offset";
+    EXPECT_GT(live, 75) << nsToMs(ahead) << " ms ahead locked the real samples out";
+  }
+}
+
+TEST_F(TrackingDaemon, OneRefusedSampleInTwoTakesLiveAwayThoughItNeverMakesARun) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  devices_->afterImu = [](FakeDevices& d, TimeNs now) { d.publishImuAt(now + 10 * kNsPerSec, orientationAt(now)); };
+  auto n = pumpUntil([](const v1::NavState& s) { return !s.live() && s.reason().find("of the last") != std::string::npos; },
+                     2.0);
+  ASSERT_TRUE(n.has_value()) << "every other sample refused and still live";
+  EXPECT_NE(n->reason().find("marker"), std::string::npos) << n->reason();
+  EXPECT_NE(n->reason().find("in the future"), std::string::npos) << n->reason();
+  EXPECT_LE(n->marker().rejected_in_a_row(), 1u);
+  int live = 0;
+  pumpFor(0.5, [&](const v1::NavState& s) { live += s.live() ? 1 : 0; });
+  EXPECT_EQ(live, 0);
+  devices_->afterImu = nullptr;
+  EXPECT_TRUE(pumpUntil(liveOptical, 2.0)) << "a clean stream is trusted again";
+}
+
+TEST_F(TrackingDaemon, AStepOfTheMarkersClockIsAuditedAndNeverShownLiveAndWrong) {
+  ASSERT_TRUE(pumpUntil(liveOptical));
+  const TimeNs jumped = MonotonicClock::instance().now();
+  devices_->imuClockOffset = 2 * kNsPerSec;  // capture and publish times: the device clock jumped
+  int wrong = 0;
+  pumpFor(1.5, liveMeansRight(jumped, 0.0, &wrong));
+  EXPECT_EQ(wrong, 0);
+  EXPECT_TRUE(pumpUntil(liveOptical, 2.0)) << "the new offset is learnt";
+  bool audited = false;
+  for (const auto& e : auditEntries(dir_ / "state" / "audit" / "audit.jsonl")) {
+    if (e.value("kind", "") != "clock_offset_changed" || e.value("device", "") != "marker") continue;
+    // "offset -0.1 ms (one-way bound) -> +1999.9 ms (one-way bound)"
+    const std::string reason = e.value("reason", "");
+    const auto arrow = reason.find("-> ");
+    ASSERT_NE(arrow, std::string::npos) << e.dump();
+    if (std::abs(std::stod(reason.substr(arrow + 3)) - 2000.0) < 50.0) audited = true;
+  }
+  EXPECT_TRUE(audited) << "a 2 s step of the marker's clock offset left no audit entry";
+}
+
 TEST_F(TrackingDaemon, OnlyRejectedInputTakesLiveAwayWithAReason) {
   ASSERT_TRUE(pumpUntil(liveOptical));
   devices_->imuCaptureOffset = 3 * kNsPerSec;  // the marker's capture clock jumped ahead
-  auto n = pumpUntil([](const v1::NavState& s) { return !s.live() && s.mode() == v1::NAV_MODE_STALE; }, 2.0);
+  // Not live at once (the share of refusals), then the link is down too (nothing accepted).
+  auto n = pumpUntil([](const v1::NavState& s) {
+    return !s.live() && s.mode() == v1::NAV_MODE_STALE && !s.marker().connected();
+  }, 2.0);
   ASSERT_TRUE(n.has_value());
   EXPECT_NE(n->reason().find("marker"), std::string::npos) << n->reason();
   EXPECT_NE(n->reason().find("in the future"), std::string::npos) << n->reason();

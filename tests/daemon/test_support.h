@@ -7,10 +7,14 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "paonav/common/atomic_file.h"
 #include "paonav/common/clock.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/common/transport.h"
@@ -34,6 +38,15 @@ inline std::filesystem::path writeIntrinsics(const std::filesystem::path& dir, i
   fs << "camera_matrix" << (cv::Mat_<double>(3, 3) << w * 0.8, 0, w / 2.0, 0, w * 0.8, h / 2.0, 0, 0, 1);
   fs << "distortion_coefficients" << (cv::Mat_<double>(1, 5) << 0, 0, 0, 0, 0);
   return p;
+}
+
+// The audit log's entries, one JSON object per line (a line that does not parse is a discarded value).
+inline std::vector<nlohmann::json> auditEntries(const std::filesystem::path& file) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(readFile(file).valueOr(""));
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line, nullptr, false));
+  return out;
 }
 
 inline int portOf(const std::string& endpoint) { return std::stoi(endpoint.substr(endpoint.rfind(':') + 1)); }
@@ -60,14 +73,18 @@ class FakeDevices {
   std::string markerDeviceId = "marker-07";
   uint32_t fusionEpoch = 0;               // ImuSample.fusion_epoch (0: not reported)
   TimeNs imuCaptureOffset = 0;            // added to the IMU capture time (a clock that jumped)
+  TimeNs imuClockOffset = 0;              // added to the IMU capture and publish times (the device clock)
+  // Called after each regular IMU sample (to interleave crafted ones).
+  std::function<void(FakeDevices&, TimeNs)> afterImu;
   // R_R_I and the gyro rate as functions of the capture time (default: still).
   std::function<Quat(TimeNs)> imuOrientation = [](TimeNs) { return Quat::Identity(); };
   std::function<Vec3(TimeNs)> imuRate = [](TimeNs) { return Vec3::Zero(); };
-  // One crafted IMU sample, in sequence, stamped at captureTime.
-  void publishImuAt(TimeNs captureTime, const Quat& q) {
+  // One crafted IMU sample, in sequence, stamped at captureTime (and
+  // published at publishTime, when given).
+  void publishImuAt(TimeNs captureTime, const Quat& q, std::optional<TimeNs> publishTime = {}) {
     v1::ImuSample s;
     stamp(s.mutable_header(), imuSeq_++, captureTime);
-    s.mutable_header()->set_publish_time_ns(captureTime);
+    s.mutable_header()->set_publish_time_ns(publishTime.value_or(captureTime));
     toProto(q, s.mutable_q_r_i());
     toProto(Vec3::Zero(), s.mutable_angular_rate_i());
     s.set_fusion_epoch(fusionEpoch);
@@ -92,8 +109,8 @@ class FakeDevices {
     const TimeNs now = MonotonicClock::instance().now();
     if (imuOn && now >= nextImu_) {
       v1::ImuSample s;
-      stamp(s.mutable_header(), imuSeq_++, now);
-      s.mutable_header()->set_capture_time_ns(now + imuCaptureOffset);
+      stamp(s.mutable_header(), imuSeq_++, now + imuClockOffset);
+      s.mutable_header()->set_capture_time_ns(now + imuClockOffset + imuCaptureOffset);
       toProto(imuOrientation(now), s.mutable_q_r_i());
       toProto(imuRate(now), s.mutable_angular_rate_i());
       s.set_fusion_epoch(fusionEpoch);
@@ -104,6 +121,7 @@ class FakeDevices {
       (void)marker_->publish("imu", s);
       lastImuSent = now;
       nextImu_ = now + 10 * kNsPerMs;
+      if (afterImu) afterImu(*this, now);
     }
     if (framesOn && now >= nextFrame_) {
       publishFrame(now, now);
