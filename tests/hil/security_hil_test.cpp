@@ -1,17 +1,21 @@
 // hil 6 (issue 11, DESIGN §7): the links of the real programs are CURVE with
 // keys generated for the run. Nobody without a key on paonavd's allow-list
 // sees the nav stream, a watch-only key cannot command, and a process that
-// takes over a device's port without the device's key gets no sample in.
+// takes over a device's port without the device's key gets no sample in,
+// and is not mistaken for a silent device: the failed handshake is the
+// link's reason and an audit entry.
 #include <gtest/gtest.h>
 
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
 #include <zmq.hpp>
 
 #include "hil_checks.h"
+#include "paonav/common/atomic_file.h"
 #include "paonav/common/curve_keys.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/v1/health.pb.h"
@@ -172,6 +176,7 @@ TEST(SecurityHil, ARoguePublisherOnTheMarkersPortGetsNoSampleIntoPaonavd) {
   // The same device id and endpoint, first in plaintext, then with a CURVE
   // key of its own: both for longer than paonavd's 1 s reconnect.
   int sent = 0;
+  std::string reasons[2];
   HeaderStamper stamper("marker-01", v1::DEVICE_ROLE_MARKER, newSessionId());
   for (int attempt = 0; attempt < 2; ++attempt) {
     zmq::socket_t pub(sharedContext(), zmq::socket_type::pub);
@@ -194,6 +199,15 @@ TEST(SecurityHil, ARoguePublisherOnTheMarkersPortGetsNoSampleIntoPaonavd) {
       }
     }
     publishImu(pub, stamper, 2.5, &sent);
+    // Not silent: the link is down with the reason the socket monitor gave.
+    const auto latest = s.nav();
+    ASSERT_FALSE(latest.empty());
+    const std::string& reason = latest.back().nav.reason();
+    EXPECT_NE(reason.find("marker handshake failed"), std::string::npos) << reason << "\n" << s.logs();
+    EXPECT_NE(reason.find(attempt == 0 ? "does not use CURVE" : "server key does not match the pinned key"),
+              std::string::npos)
+        << reason;
+    reasons[attempt] = reason;
   }
   const auto nav = s.nav();
   ASSERT_FALSE(nav.empty());
@@ -202,12 +216,23 @@ TEST(SecurityHil, ARoguePublisherOnTheMarkersPortGetsNoSampleIntoPaonavd) {
   EXPECT_EQ(last.marker().messages(), messagesBefore) << sent << " rogue samples sent\n" << s.logs();
   EXPECT_FALSE(last.live());
   EXPECT_TRUE(s.daemon().running());
+  // Both rogues are in the audit log, with the marker's socket and why.
+  int audited = 0;
+  std::istringstream audit(readFile(s.workDir() + "/state/audit/audit.jsonl").valueOr(""));
+  for (std::string line; std::getline(audit, line);) {
+    const auto e = nlohmann::json::parse(line, nullptr, false);
+    if (e.is_object() && e.value("kind", "") == "handshake_failed" && e.value("socket", "") == "marker") ++audited;
+  }
+  EXPECT_GE(audited, 2) << "one per rogue at least\n" << s.logs();
   // The real marker, with its key, is taken back at once.
   ASSERT_TRUE(s.restartMarker().ok());
   EXPECT_TRUE(waitForNav(s, 10, [](const v1::NavState& n) { return n.marker().connected(); })) << s.logs();
+  auto clean = waitForNav(s, 5, [](const v1::NavState& n) { return n.reason().find("handshake") == std::string::npos; });
+  EXPECT_TRUE(clean.has_value()) << "the handshake problem outlived the real marker's return";
   std::ostringstream f;
   f << sent << " rogue marker samples (plaintext, then an unknown CURVE key): " << last.marker().messages() - messagesBefore
-    << " reached paonavd";
+    << " reached paonavd; " << audited << " handshake_failed audit entries; reasons: \"" << reasons[0] << "\", \""
+    << reasons[1] << "\"";
   report("security-rogue", f.str());
 }
 
