@@ -175,6 +175,12 @@ TEST(DeviceLinkGuard, OneBadSampleInTwoTakesLiveAwayByItsShareThoughItNeverMakes
   EXPECT_FALSE(l.rejectedInARow());
   EXPECT_FALSE(l.stale(t, 150 * kNsPerMs)) << "samples are still accepted: the link is up, but not trusted";
   EXPECT_EQ(l.rejectionText(), "marker: 20 of the last 40 samples rejected (limit 10): capture time 3 s in the future");
+  {
+    DeviceLink restarted = l;  // a new session (not pinned) starts with a clean window
+    ASSERT_EQ(restarted.admit("imu", stamped(2, 1), t, t).verdict, LinkVerdict::kRestarted);
+    restarted.accepted(t);
+    EXPECT_FALSE(restarted.rejectedTooOften());
+  }
   // Clean samples push the refusals out of the window.
   int clearedAfter = -1;
   for (int i = 0; i < 50; ++i, t += 10 * kNsPerMs) {

@@ -36,6 +36,10 @@ LinkVerdict DeviceLink::checkIdentity(const v1::Header& header, Admission* a) {
   LinkVerdict v = LinkVerdict::kAccepted;
   if (haveSession_) {
     ++restarts_;
+    // The refusals of the previous session say nothing about this one (a
+    // restarted device would otherwise wait out its predecessor's garbage).
+    recent_.clear();
+    recentRejected_ = 0;
     v = LinkVerdict::kRestarted;
     a->eventKind = "device_restart";
     a->reason = "device '" + header.device_id() + "' session " + std::to_string(header.session_id()) +

@@ -16,7 +16,7 @@
 // rejections over the last samples: one bad sample in two never makes a run,
 // yet a stream where half the samples are refused is not one to trust (on a
 // plaintext link the refused half may be the real device's, pushed out of
-// sequence by an injector's).
+// sequence by an injector's). A new session starts with a clean window.
 //
 // A failed transport handshake on one of the device's sockets (a rogue
 // server on its port, a device that refuses paonavd's key; from the socket
