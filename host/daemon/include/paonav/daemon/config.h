@@ -95,6 +95,10 @@ struct DaemonConfig {
   double maxImuAgeMs = 500.0;
   int maxSequenceJump = 1000;      // larger forward jumps within a session are refused
   int rejectRun = 25;              // data samples refused in a row: not live
+  // At least rejectShare of the last rejectWindow data samples refused: not
+  // live (one bad sample in two never makes a run).
+  int rejectWindow = 50;
+  double rejectShare = 0.2;
   // Frozen IMU (imu_freeze_check.h), over a window of frozenTimeoutMs: the
   // quaternion turned less than a tenth of what the gyro says (which turned
   // at least frozenMinRateDegS on average), or the whole sample repeated bit
