@@ -96,8 +96,11 @@ if(PAONAV_BUILD_TRACKER)
   if(CMAKE_CROSSCOMPILING)
     # The board's libcamera is Raspberry Pi OS's package, not a dpkg-installed
     # library here (tools/dev cross-builds the same ABI from source), so
-    # dpkg-shlibdeps cannot name it: the dependency is written by name.
+    # dpkg-shlibdeps cannot name it: the dependency is written by name, and
+    # dpkg-shlibdeps is shown where the library is (it skips libraries whose
+    # package it cannot tell, CPack runs it with --ignore-missing-info).
     set(CPACK_DEBIAN_TRACKER_PACKAGE_DEPENDS "${CPACK_DEBIAN_TRACKER_PACKAGE_DEPENDS}, ${PAONAV_LIBCAMERA_PACKAGE}")
+    set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS_PRIVATE_DIRS "${PAONAV_LIBCAMERA_LIBDIR}")
   endif()
 endif()
 if(PAONAV_BUILD_MARKER)

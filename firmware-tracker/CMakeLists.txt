@@ -27,6 +27,7 @@ endif()
 string(REGEX MATCH "^[0-9]+\\.[0-9]+" paonav_libcamera_abi "${LIBCAMERA_VERSION}")
 set(PAONAV_LIBCAMERA_PACKAGE "libcamera${paonav_libcamera_abi} (>= ${LIBCAMERA_VERSION})" CACHE INTERNAL
     "Debian dependency of the tracker package on its libcamera")
+set(PAONAV_LIBCAMERA_LIBDIR "${LIBCAMERA_LIBDIR}" CACHE INTERNAL "Where the tracker's libcamera is (packaging)")
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
 if(PAONAV_TRACKER_SIM)
