@@ -91,7 +91,10 @@ TEST_F(VirtualCameraDir, virtual_camera_DeliversMappedFramesAtTheConfiguredRate)
     EXPECT_NE(d.find("memfd import"), std::string::npos) << d;
   }
   std::vector<TimeNs> times;
-  for (int tries = 0; times.size() < 12 && tries < 200; ++tries) {
+  // Bounded by time, not by calls: the unpaced virtual camera's speed (and
+  // so how many of its frames the 30 fps decimation drops) is the machine's.
+  const TimeNs giveUp = MonotonicClock::instance().now() + 10 * kNsPerSec;
+  while (times.size() < 12 && MonotonicClock::instance().now() < giveUp) {
     auto f = (*source)->next(500);
     ASSERT_TRUE(f.ok()) << f.error().describe();
     if (!f->has_value()) continue;
@@ -121,7 +124,8 @@ TEST_F(VirtualCameraDir, virtual_camera_RestartsOnTheSameConfigurationAndKeepsSt
   auto* restartable = dynamic_cast<detail::RestartableCamera*>(source->get());
   ASSERT_NE(restartable, nullptr);
   int frames = 0;
-  for (int tries = 0; frames < 6 && tries < 100; ++tries) {
+  const TimeNs giveUp = MonotonicClock::instance().now() + 10 * kNsPerSec;
+  while (frames < 6 && MonotonicClock::instance().now() < giveUp) {
     auto f = (*source)->next(500);
     ASSERT_TRUE(f.ok()) << f.error().describe();
     if (!f->has_value()) continue;
