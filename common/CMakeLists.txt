@@ -20,7 +20,10 @@ endif()
 
 # The session recording format (DESIGN §8): its own library so the firmwares
 # (and their arm64 cross build) do not need ISA-L, which computes the CRC32C.
-pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)
-add_library(paonav_recording STATIC src/crc32c.cpp src/recording_format.cpp src/recording_writer.cpp)
-add_library(paonav::recording ALIAS paonav_recording)
-target_link_libraries(paonav_recording PUBLIC paonav::common PRIVATE PkgConfig::ISAL paonav_build_flags)
+# Only where the host is built: the boards never read or write recordings.
+if(PAONAV_BUILD_HOST)
+  pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)
+  add_library(paonav_recording STATIC src/crc32c.cpp src/recording_format.cpp src/recording_writer.cpp)
+  add_library(paonav::recording ALIAS paonav_recording)
+  target_link_libraries(paonav_recording PUBLIC paonav::common PRIVATE PkgConfig::ISAL paonav_build_flags)
+endif()

@@ -19,6 +19,8 @@ if(PAONAV_DEBIAN_PYTHON)
   set_tests_properties(ProtoPythonBindings.EncodeLikeCpp PROPERTIES LABELS unit
                        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/proto/python")
 endif()
-paonav_add_test(NAME recording_format_tests LABEL unit
-  SOURCES recording_format_test.cpp recording_writer_test.cpp
-  LIBS paonav::recording)
+if(TARGET paonav_recording)  # built with the host only
+  paonav_add_test(NAME recording_format_tests LABEL unit
+    SOURCES recording_format_test.cpp recording_writer_test.cpp
+    LIBS paonav::recording)
+endif()

@@ -1,4 +1,7 @@
 # paonav-recording (inspect, export) and paonav-replay (the host core again).
+if(NOT TARGET paonav_recording)  # the host side only (common/CMakeLists.txt)
+  return()
+endif()
 add_library(paonav_record_tools STATIC recording_set.cpp export.cpp replay.cpp)
 target_include_directories(paonav_record_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(paonav_record_tools
