@@ -29,15 +29,8 @@ class IgtlDaemon : public ::testing::Test {
     writeTrackingState(dir_ / "state");
     devices_ = std::make_unique<FakeDevices>(kW, kH);
     devices_->showMarker(7, 80);  // the saved session's marker, in view: optical tracking
-    DaemonConfig c;
-    c.tracker = {devices_->trackerEndpoint(), ""};
-    c.marker = {devices_->markerEndpoint(), ""};
-    c.navEndpoint = "tcp://127.0.0.1:*";
-    c.commandEndpoint = "tcp://127.0.0.1:*";
-    c.stateDir = dir_ / "state";
-    c.intrinsicsFile = writeIntrinsics(dir_, kW, kH);
+    DaemonConfig c = fakeDevicesConfig(*devices_, dir_, kW, kH);
     c.staleTimeoutMs = 150;
-    c.security.mode = LinkSecurityMode::kPlaintext;
     c.igtl.enabled = true;
     c.igtl.port = 0;
     c.igtl.rateHz = 50.0;

@@ -45,17 +45,10 @@ class RunningDaemon : public ::testing::Test {
     dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     prepareState(dir_ / "state");
     devices_ = std::make_unique<FakeDevices>(kW, kH);
-    DaemonConfig c;
-    c.tracker = {devices_->trackerEndpoint(), ""};
-    c.marker = {devices_->markerEndpoint(), ""};
-    c.navEndpoint = "tcp://127.0.0.1:*";
-    c.commandEndpoint = "tcp://127.0.0.1:*";
-    c.stateDir = dir_ / "state";
-    c.intrinsicsFile = writeIntrinsics(dir_, kW, kH);
+    DaemonConfig c = fakeDevicesConfig(*devices_, dir_, kW, kH);
     c.staleTimeoutMs = 150;
     c.maxFrameBytes = 200 * 1024;
     configure(&c);
-    c.security.mode = LinkSecurityMode::kPlaintext;  // CURVE is tested in tests/common and tests/hil
     auto d = Daemon::create(c);
     ASSERT_TRUE(d.ok()) << d.error().describe();
     daemon_ = std::move(d).value();

@@ -150,15 +150,8 @@ class TrackingDaemon : public ::testing::Test {
       return Vec3(0, 0, deg2rad(kAmplitudeDeg * kOmega * std::cos(kOmega * nsToSec(t))));
     };
     gMarkerVisible = true;
-    DaemonConfig c;
-    c.tracker = {devices_->trackerEndpoint(), ""};
-    c.marker = {devices_->markerEndpoint(), ""};
-    c.navEndpoint = "tcp://127.0.0.1:*";
-    c.commandEndpoint = "tcp://127.0.0.1:*";
-    c.stateDir = dir_ / "state";
-    c.intrinsicsFile = writeIntrinsics(dir_, kW, kH);
+    DaemonConfig c = fakeDevicesConfig(*devices_, dir_, kW, kH);
     c.maxFrameBytes = 200 * 1024;
-    c.security.mode = LinkSecurityMode::kPlaintext;  // CURVE is tested in tests/common and tests/hil
     configure(c);
     auto d = Daemon::create(c, [](const host::PipelineOptions& o) -> Result<std::unique_ptr<host::Pipeline>> {
       return std::unique_ptr<host::Pipeline>(std::make_unique<FollowingPipeline>(o));

@@ -19,6 +19,7 @@
 #include "paonav/common/clock.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/common/transport.h"
+#include "paonav/daemon/config.h"
 #include "paonav/v1/frame.pb.h"
 #include "paonav/v1/imu.pb.h"
 #include "paonav/testing/ports.h"
@@ -182,5 +183,22 @@ class FakeDevices {
   uint64_t imuSeq_ = 1, frameSeq_ = 1;
   TimeNs nextImu_ = 0, nextFrame_ = 0;
 };
+
+// What every process-level test's paonavd starts from: both fake devices,
+// nav and command sockets on ephemeral loopback ports, its state under
+// dir/state, an intrinsics file for the fake camera, and plaintext links
+// (CURVE is tested in tests/common and tests/hil).
+inline DaemonConfig fakeDevicesConfig(const FakeDevices& devices, const std::filesystem::path& dir, int width,
+                                      int height) {
+  DaemonConfig c;
+  c.tracker = {devices.trackerEndpoint(), ""};
+  c.marker = {devices.markerEndpoint(), ""};
+  c.navEndpoint = "tcp://127.0.0.1:*";
+  c.commandEndpoint = "tcp://127.0.0.1:*";
+  c.stateDir = dir / "state";
+  c.intrinsicsFile = writeIntrinsics(dir, width, height);
+  c.security.mode = LinkSecurityMode::kPlaintext;
+  return c;
+}
 
 }  // namespace paonav::daemon::test
