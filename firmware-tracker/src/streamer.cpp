@@ -9,8 +9,8 @@ Result<FrameStreamer> FrameStreamer::bind(const std::string& endpoint, const std
   return FrameStreamer(std::move(p), deviceId, sessionId, clock);
 }
 
-Status FrameStreamer::publishFrame(const Frame& frame, Encoding encoding, int jpegQuality, std::string&& data,
-                                   uint32_t encodeTimeUs) {
+Status FrameStreamer::publishFrame(const Frame& frame, TimeNs readyTimeNs, Encoding encoding, int jpegQuality,
+                                   std::string&& data, uint32_t encodeTimeUs) {
   v1::CameraFrame& m = message_;
   m.set_width(static_cast<uint32_t>(frame.width));
   m.set_height(static_cast<uint32_t>(frame.height));
@@ -26,6 +26,7 @@ Status FrameStreamer::publishFrame(const Frame& frame, Encoding encoding, int jp
   m.set_capture_row(static_cast<float>(frame.captureRow));
   m.set_jpeg_quality(encoding == Encoding::kJpeg ? static_cast<uint32_t>(jpegQuality) : 0);
   m.set_encode_time_us(encodeTimeUs);
+  m.set_ready_time_ns(readyTimeNs);
   frameStamper_.stamp(m.mutable_header(), frame.captureTimeNs, *clock_);
   wire_.clear();
   if (!m.SerializeToString(&wire_)) return Error(ErrorCode::kInternal, "cannot serialize CameraFrame");

@@ -42,7 +42,7 @@ Result<std::unique_ptr<TrackerApp>> TrackerApp::create(const TrackerOptions& opt
                                                     std::move(control), std::move(jpeg)));
 }
 
-Status TrackerApp::processFrame(Frame frame) {
+Status TrackerApp::processFrame(Frame frame, TimeNs readyNs) {
   ++captured_;
   const GrayView view{frame.data, frame.width, frame.height, frame.stride};
   const TimeNs t0 = clock_.now();
@@ -66,7 +66,7 @@ Status TrackerApp::processFrame(Frame frame) {
     encodeUsSum_ += encodeUs;
     ++encodeCount_;
   }
-  return streamer_.publishFrame(meta, options_.encoding, options_.jpegQuality, std::move(buffer_),
+  return streamer_.publishFrame(meta, readyNs, options_.encoding, options_.jpegQuality, std::move(buffer_),
                                 options_.encoding == Encoding::kJpeg ? encodeUs : 0);
 }
 
@@ -141,7 +141,7 @@ Status TrackerApp::run() {
     }
     consecutiveErrors = 0;
     if (next->has_value()) {
-      if (Status s = processFrame(std::move(**next)); !s.ok()) {
+      if (Status s = processFrame(std::move(**next), clock_.now()); !s.ok()) {
         result = s;
         break;
       }

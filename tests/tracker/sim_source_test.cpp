@@ -1,11 +1,15 @@
-// The simulated camera on the scenario timeline: frame k at epoch + k/fps,
-// skips (and counts) frames when the consumer falls behind, and its frames
-// survive JPEG at the default quality with sub-0.3 px corners.
+// The simulated camera on the scenario timeline: frame k captured at epoch +
+// k/fps (mid-exposure) and handed over when a sensor would have it in memory
+// (after the rest of the exposure and the readout), skips (and counts) frames
+// when the consumer falls behind, and its frames survive JPEG at the default
+// quality with sub-0.3 px corners.
 
 #include <gtest/gtest.h>
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include <map>
 
 #include "paonav/common/scenario.h"
 #include "paonav/tracker/encoder.h"
@@ -36,8 +40,8 @@ TEST(SimSourceTest, FramesAreStampedOnTheScenarioTimeline) {
     const Frame& frame = **f;
     EXPECT_EQ(frame.index, k);
     EXPECT_EQ(frame.captureTimeNs, kEpoch + static_cast<TimeNs>(std::llround(k * 1e9 / 60)));
-    // Delivered when its time has come, not before.
-    EXPECT_GE(clock.now(), frame.captureTimeNs);
+    // Handed over when the exposure has ended (a global shutter): not before, not later.
+    EXPECT_EQ(clock.now(), frame.captureTimeNs + (*src)->readoutDelay());
     EXPECT_EQ(frame.width, 320);
     EXPECT_EQ(frame.height, 240);
     EXPECT_GE(frame.stride, frame.width);
@@ -45,6 +49,42 @@ TEST(SimSourceTest, FramesAreStampedOnTheScenarioTimeline) {
     EXPECT_GT(frame.exposureUs, 0u);
   }
   EXPECT_EQ((*src)->dropped(), 0u);
+  const Scenario scenario = Scenario::builtIn();
+  const CameraSimModel& cam = scenario.spec().camera;
+  ASSERT_EQ(cam.lineTimeUs, 0.0);
+  EXPECT_EQ((*src)->readoutDelay(), static_cast<TimeNs>(std::llround(cam.exposureUs * 1e3 / 2)));
+}
+
+TEST(SimSourceTest, ARollingShutterHandsTheFrameOverAfterItsLastRowIsRead) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.exposureUs = 2000;
+  spec.camera.lineTimeUs = 10;  // at the native size
+  auto scenario = Scenario::fromSpec(spec);
+  ASSERT_TRUE(scenario.ok());
+  ManualClock clock(kEpoch);
+  // Rendered smaller than native: the readout spans the same time.
+  auto src = SimSource::create(*scenario, config(60), kEpoch, clock);
+  ASSERT_TRUE(src.ok());
+  ASSERT_TRUE((*src)->start().ok());
+  const TimeNs expected = msToNs(1.0) + static_cast<TimeNs>(std::llround(10e3 * spec.camera.intrinsics.height / 2.0));
+  EXPECT_EQ((*src)->readoutDelay(), expected);
+  auto f = (*src)->next(1000);
+  ASSERT_TRUE(f.ok() && f->has_value());
+  EXPECT_EQ((**f).captureTimeNs, kEpoch);
+  EXPECT_EQ(clock.now(), kEpoch + expected);
+}
+
+TEST(SimSourceTest, CountsTheRendersApartFromTheFramesTheyBecome) {
+  ManualClock clock(kEpoch);
+  auto src = SimSource::create(Scenario::builtIn(), config(60), kEpoch, clock);
+  ASSERT_TRUE(src.ok());
+  ASSERT_TRUE((*src)->start().ok());
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE((*src)->next(1000)->has_value());
+  std::map<std::string, uint64_t> c;
+  for (const auto& [name, value] : (*src)->counters()) c[name] = value;
+  EXPECT_EQ(c.at("sim_frames_rendered"), 5u);  // the warm-up render at start is not a frame
+  EXPECT_EQ(c.at("sim_render_late"), 0u);      // the manual clock stands still while rendering
+  EXPECT_TRUE(c.count("sim_render_cpu_ms"));
 }
 
 TEST(SimSourceTest, JoiningALaterTimelineStartsAtTheNextDueFrame) {
@@ -77,11 +117,13 @@ TEST(SimSourceTest, TimesOutWhenTheNextFrameIsNotDueYet) {
   auto src = SimSource::create(Scenario::builtIn(), config(1), kEpoch, clock);
   ASSERT_TRUE(src.ok());
   ASSERT_TRUE((*src)->start().ok());
-  ASSERT_TRUE((*src)->next(10)->has_value());   // frame 0 at the epoch
+  ASSERT_TRUE((*src)->next(10)->has_value());   // frame 0, captured at the epoch
+  const TimeNs handedOver = clock.now();
+  EXPECT_EQ(handedOver, kEpoch + (*src)->readoutDelay());
   auto f = (*src)->next(100);                   // frame 1 is 1 s away
   ASSERT_TRUE(f.ok());
   EXPECT_FALSE(f->has_value());
-  EXPECT_EQ(clock.now(), kEpoch + msToNs(100));
+  EXPECT_EQ(clock.now(), handedOver + msToNs(100));
 }
 
 TEST(SimSourceTest, RequiresStart) {

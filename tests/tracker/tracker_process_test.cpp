@@ -243,6 +243,8 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
       EXPECT_EQ(h.header().device_id(), "tracker-test");
       EXPECT_EQ(h.header().role(), v1::DEVICE_ROLE_TRACKER);
       lastCpu = std::make_pair(h.uptime_s(), h.counters().at("cpu_time_ms"));
+      // The simulator's own cost, reported apart from the tracker's.
+      EXPECT_TRUE(h.counters().count("sim_render_cpu_ms"));
       if (!firstCpu) firstCpu = lastCpu;
       ++healths;
       continue;
@@ -256,6 +258,10 @@ TEST(TrackerProcessTest, StreamsSimulatedFramesAtSixtyFpsAndStopsOnSigterm) {
     EXPECT_EQ(f.encoding(), v1::PIXEL_ENCODING_JPEG);
     EXPECT_EQ(f.header().role(), v1::DEVICE_ROLE_TRACKER);
     EXPECT_LE(f.header().capture_time_ns(), f.header().publish_time_ns());
+    // The simulated camera hands a frame over once its exposure has ended
+    // (capture is its middle), and the tracker publishes it after that.
+    EXPECT_GE(f.ready_time_ns(), f.header().capture_time_ns() + static_cast<int64_t>(f.exposure_us()) * 1000 / 2);
+    EXPECT_LE(f.ready_time_ns(), f.header().publish_time_ns());
   }
   const double fps = static_cast<double>(frames) / kWindowS;
   EXPECT_GE(fps, 57.0) << child.output();

@@ -26,9 +26,10 @@ class FrameStreamer {
                                     const Clock& clock, const LinkSecurity& security = LinkSecurity::plaintext());
 
   // Publishes one encoded frame; `data` is moved into the message.
+  // readyTimeNs: when the source handed the frame over (CLOCK_MONOTONIC ns).
   // Returns the error of a failed send (a frame the high-water mark refuses
   // is dropped and counted, not an error).
-  Status publishFrame(const Frame& frame, Encoding encoding, int jpegQuality, std::string&& data,
+  Status publishFrame(const Frame& frame, TimeNs readyTimeNs, Encoding encoding, int jpegQuality, std::string&& data,
                       uint32_t encodeTimeUs);
   // Stamps the header (its own sequence) and publishes.
   Status publishHealth(v1::DeviceHealth* health);

@@ -65,7 +65,8 @@ class TrackerApp {
              std::unique_ptr<ControlServer> control, JpegEncoder jpeg)
       : options_(std::move(o)), clock_(clock), source_(std::move(source)), streamer_(std::move(streamer)),
         control_(std::move(control)), jpeg_(std::move(jpeg)) {}
-  Status processFrame(Frame frame);
+  // readyNs: when the source handed the frame over.
+  Status processFrame(Frame frame, TimeNs readyNs);
   void maybePublishHealth(bool force = false);
 
   TrackerOptions options_;
