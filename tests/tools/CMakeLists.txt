@@ -1,4 +1,4 @@
-# Host tools: paonav-marker-gen, paonav-calibrate-camera.
+# Host tools: paonav-marker-gen, paonav-calibrate-camera, paonav-latency's breakdown.
 if(TARGET paonav::marker_gen)
   find_package(OpenCV REQUIRED COMPONENTS core aruco imgcodecs)
   paonav_add_test(NAME marker_gen_tests LABEL unit
@@ -18,4 +18,9 @@ if(TARGET paonav::calibrate_camera)
     SOURCES calibrate_camera_test.cpp charuco_render.cpp
     LIBS paonav::calibrate_camera paonav::daemon_core)
   add_dependencies(calibrate_camera_tests paonav-calibrate-camera)
+endif()
+if(TARGET paonav::latency_breakdown)
+  paonav_add_test(NAME latency_breakdown_tests LABEL unit
+    SOURCES stage_breakdown_test.cpp
+    LIBS paonav::latency_breakdown)
 endif()

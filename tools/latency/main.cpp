@@ -6,9 +6,10 @@
 //   two_clients  a second nav subscriber added (another key, role watch);
 //   web          paonav-web added, with a page's WebSocket open on it (it
 //                also subscribes to the tracker's frames, as the display does).
-// Per window: latencies (latency_stats.h), frames dropped at each stage from
-// the tracker's and paonavd's health counters, and the CPU of each process
-// from /proc/PID/stat, as a fraction of one core.
+// Per window: latencies (latency_stats.h), where capture_to_publish goes stage
+// by stage (stage_breakdown.h, from paonavd's session recording), frames
+// dropped at each stage from the tracker's and paonavd's health counters, and
+// the CPU of each process from /proc/PID/stat, as a fraction of one core.
 // It runs the programs of this build tree; they are not installed with it.
 
 #include <sys/types.h>
@@ -27,6 +28,8 @@
 
 #include "latency_stats.h"
 #include "page_client.h"
+#include "recording_set.h"
+#include "stage_breakdown.h"
 #include "paonav/common/clock.h"
 #include "paonav/common/curve_keys.h"
 #include "paonav/common/transport.h"
@@ -44,9 +47,16 @@ const char* kDescription =
     "  capture_to_publish  frame capture (tracker clock, offset applied) -> first nav state with it\n"
     "  imu_to_publish      IMU sample capture -> the nav state it triggered\n"
     "  capture_to_client   frame capture -> that nav state received here\n"
+    "capture_to_publish by stage (stage_*, from paonavd's session recording):\n"
+    "  camera     capture -> the tracker has the frame (rest of the exposure, readout; the\n"
+    "             simulated camera's model: half its exposure, global shutter)\n"
+    "  tracker    -> frame published (JPEG encode, serialise)\n"
+    "  transport  -> paonavd's loop has it (CURVE, TCP, wake-up)\n"
+    "  paonavd    -> nav state published (parse, checks, decode, detect, fuse, publish)\n"
     "Drops: frames the camera source skipped, the tracker socket refused, lost in transport\n"
     "(sequence gaps), superseded in paonavd (a newer frame was waiting), stale or rejected.\n"
-    "CPU: utime+stime per process over the window / its length (1.0 = one core).\n"
+    "CPU: utime+stime per process over the window / its length (1.0 = one core); the tracker's\n"
+    "per-frame CPU also without the simulated camera's rendering (not a cost of the product).\n"
     "Example: paonav-latency --seconds 10 --json > latency.json";
 
 // The newest health report a device publishes on its data socket.
@@ -151,11 +161,16 @@ void putPercentiles(nlohmann::json& j, const std::string& key, const std::vector
   j[key + "_count"] = p.count;
 }
 
-nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, double seconds) {
+struct Window {
+  TimeNs from = 0, to = 0;
+};
+
+nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, double seconds, Window* window) {
   sys.clearNav();
   const Snapshot a = snapshot(sys, tracker);
   MonotonicClock::instance().sleepUntil(a.t + secToNs(seconds));
   const Snapshot b = snapshot(sys, tracker);
+  *window = {a.t, b.t};
   const FrameLatencies l = frameLatencies(sys.navBetween(a.t, b.t));
   nlohmann::json j;
   j["seconds"] = nsToSec(b.t - a.t);
@@ -180,8 +195,17 @@ nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, dou
     j["tracker_frames_published"] = get("frames_published");
     j["dropped_by_camera_source"] = get("frames_dropped");
     j["dropped_by_tracker_socket"] = get("frames_dropped_socket");
-    if (get("frames_published") > 0)
+    if (get("frames_published") > 0) {
       j["tracker_cpu_ms_per_frame"] = get("cpu_time_ms") / get("frames_published");
+      // The simulated camera's rendering runs in the tracker's process; a
+      // real camera does not cost it.
+      if (get("sim_frames_rendered") > 0) {
+        j["tracker_sim_render_cpu_ms_per_frame"] = get("sim_render_cpu_ms") / get("sim_frames_rendered");
+        j["tracker_cpu_ms_per_frame_without_sim"] =
+            (get("cpu_time_ms") - get("sim_render_cpu_ms")) / get("frames_published");
+      }
+    }
+    j["sim_render_late"] = get("sim_render_late");
   }
   if (a.daemon && b.daemon) {
     const auto d = counterDelta(*a.daemon, *b.daemon);
@@ -198,6 +222,31 @@ nlohmann::json measure(hil::LoopbackSystem& sys, const HealthWatch& tracker, dou
   return j;
 }
 
+// Adds the per-stage latencies of each window, read from paonavd's recording.
+Status addStages(const hil::LoopbackSystem& sys, const std::vector<std::pair<std::string, Window>>& windows,
+                 nlohmann::json* out) {
+  PAONAV_ASSIGN_OR_RETURN(record::RecordingSet set, record::RecordingSet::open(sys.workDir() + "/state/recordings"));
+  StageBreakdown breakdown;
+  v1::RecordEnvelope e;
+  for (;;) {
+    PAONAV_ASSIGN_OR_RETURN(bool more, set.next(&e));
+    if (!more) break;
+    breakdown.add(e);
+  }
+  for (const auto& [name, w] : windows) {
+    const StageLatencies s = breakdown.between(w.from, w.to);
+    nlohmann::json& j = (*out)[name];
+    putPercentiles(j, "stage_camera", s.cameraMs);
+    putPercentiles(j, "stage_tracker", s.trackerMs);
+    putPercentiles(j, "stage_tracker_encode", s.encodeMs);
+    putPercentiles(j, "stage_transport", s.transportMs);
+    putPercentiles(j, "stage_paonavd", s.paonavdMs);
+    j["stage_frames"] = s.frames;
+    j["stage_frames_without_ready_time"] = s.framesWithoutReady;
+  }
+  return okStatus();
+}
+
 void printWindow(const std::string& name, const nlohmann::json& j) {
   std::printf("\n%s (%.1f s, %llu nav states, %llu frames in nav):\n", name.c_str(), j.value("seconds", 0.0),
               static_cast<unsigned long long>(j.value("nav_states", 0)),
@@ -208,18 +257,35 @@ void printWindow(const std::string& name, const nlohmann::json& j) {
                 j.value(key + "_p95_ms", 0.0), j.value(key + "_p99_ms", 0.0), j.value(key + "_max_ms", 0.0),
                 static_cast<unsigned long long>(j.value(key + "_count", 0)));
   }
+  if (j.value("stage_frames", 0) > 0) {
+    std::printf("  by stage, p50 / p99 ms:");
+    for (const char* k : {"camera", "tracker", "transport", "paonavd"}) {
+      const std::string key = std::string("stage_") + k;
+      std::printf(" %s %.2f / %.2f%s", k, j.value(key + "_p50_ms", 0.0), j.value(key + "_p99_ms", 0.0),
+                  std::string(k) == "paonavd" ? "" : ",");
+    }
+    std::printf(" (tracker: encode %.2f)\n", j.value("stage_tracker_encode_p50_ms", 0.0));
+  }
   std::printf("  frames: tracker published %.0f; dropped: camera source %.0f, tracker socket %.0f, transport %.0f, "
               "superseded in paonavd %.0f, stale %.0f, rejected %.0f; processed %.0f\n",
               j.value("tracker_frames_published", 0.0), j.value("dropped_by_camera_source", 0.0),
               j.value("dropped_by_tracker_socket", 0.0), j.value("dropped_in_transport", 0.0),
               j.value("dropped_superseded_in_paonavd", 0.0), j.value("dropped_stale_in_paonavd", 0.0),
               j.value("rejected_by_paonavd", 0.0), j.value("frames_processed", 0.0));
+  if (j.value("sim_render_late", 0.0) > 0)
+    std::printf("  simulated camera: %.0f frames rendered after their ready time (the machine was busy): their\n"
+                "  lateness is in the camera stage\n",
+                j.value("sim_render_late", 0.0));
   std::printf("  CPU (cores):");
   for (const char* p : {"paonavd", "tracker", "marker", "web", "clients"})
     if (j.contains(std::string("cpu_") + p + "_cores"))
       std::printf(" %s %.3f", p, j[std::string("cpu_") + p + "_cores"].get<double>());
   if (j.contains("tracker_cpu_ms_per_frame"))
     std::printf("; tracker %.2f ms CPU per frame", j["tracker_cpu_ms_per_frame"].get<double>());
+  if (j.contains("tracker_cpu_ms_per_frame_without_sim"))
+    std::printf(" (%.2f without the simulated camera's %.2f ms render)",
+                j["tracker_cpu_ms_per_frame_without_sim"].get<double>(),
+                j["tracker_sim_render_cpu_ms_per_frame"].get<double>());
   std::printf("\n");
 }
 
@@ -263,8 +329,10 @@ int run(double seconds, bool json, int fps, const std::string& size) {
   out["fps"] = fps;
   double load[3] = {0, 0, 0};
   if (::getloadavg(load, 3) == 3) out["load_average_1min_at_start"] = load[0];
+  std::vector<std::pair<std::string, Window>> windows(3);
   std::fprintf(stderr, "paonav-latency: window one_client (%.0f s)\n", seconds);
-  out["one_client"] = measure(s, **tracker, seconds);
+  windows[0].first = "one_client";
+  out["one_client"] = measure(s, **tracker, seconds, &windows[0].second);
 
   auto watch = s.clientOptions("hil-watch");
   auto second = watch.ok() ? Subscriber::connect({s.navEndpoint()}, {"nav"}, *watch) : Result<Subscriber>(watch.error());
@@ -275,7 +343,8 @@ int run(double seconds, bool json, int fps, const std::string& size) {
   auto extra = std::make_unique<ExtraClient>(std::move(second).value());
   settle(1.0);
   std::fprintf(stderr, "paonav-latency: window two_clients (%.0f s)\n", seconds);
-  out["two_clients"] = measure(s, **tracker, seconds);
+  windows[1].first = "two_clients";
+  out["two_clients"] = measure(s, **tracker, seconds, &windows[1].second);
   out["two_clients"]["second_client_received"] = extra->received();
 
   if (Status st = s.startWeb(); !st.ok()) {
@@ -290,10 +359,16 @@ int run(double seconds, bool json, int fps, const std::string& size) {
   settle(2.0);
   std::fprintf(stderr, "paonav-latency: window web (%.0f s)\n", seconds);
   const uint64_t text0 = (*page)->textMessages(), bin0 = (*page)->binaryMessages();
-  out["web"] = measure(s, **tracker, seconds);
+  windows[2].first = "web";
+  out["web"] = measure(s, **tracker, seconds, &windows[2].second);
   out["web"]["page_nav_messages"] = (*page)->textMessages() - text0;
   out["web"]["page_images"] = (*page)->binaryMessages() - bin0;
   if (::getloadavg(load, 3) == 3) out["load_average_1min_at_end"] = load[0];
+  // The recording writer writes within milliseconds of a record; the last
+  // frames of the window need their nav states too.
+  settle(0.5);
+  if (Status st = addStages(s, windows, &out); !st.ok())
+    std::fprintf(stderr, "paonav-latency: no per-stage figures: %s\n", st.error().describe().c_str());
 
   if (json) {
     std::printf("%s\n", out.dump(2).c_str());
