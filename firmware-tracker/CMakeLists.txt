@@ -48,7 +48,7 @@ endif()
 # Everything of the firmware except main() and the libcamera backend, so
 # tests drive it directly and the backend links against either libcamera.
 add_library(paonav_tracker_core STATIC
-  src/encoder.cpp src/streamer.cpp src/control_server.cpp src/tracker_options.cpp
+  src/encoder.cpp src/strip_encoder.cpp src/streamer.cpp src/control_server.cpp src/tracker_options.cpp
   src/tracker_app.cpp src/source_factory.cpp src/camera/frame_timing.cpp ${image_source})
 target_include_directories(paonav_tracker_core PUBLIC include)
 target_link_libraries(paonav_tracker_core

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
     std::string camera, size, encoding, publish, control, configFile, deviceId, logLevel;
     double fps = 0;
     int quality = 0;
+    int jpegThreads = 0;
     int64_t simEpoch = 0;
     bool version = false;
     bool listCameras = false;
@@ -67,6 +68,10 @@ int main(int argc, char** argv) {
     app.add_option("--quality", quality,
                    "JPEG quality 1..100 [" + std::to_string(kDefaultJpegQuality) + "]")
         ->check(CLI::Range(1, 100));
+    app.add_option("--jpeg-threads", jpegThreads,
+                   "Threads encoding each JPEG frame, one horizontal strip each, joined into one baseline JPEG "
+                   "(shorter latency on a multi-core board) [2]")
+        ->check(CLI::Range(1, paonav::tracker::StripJpegEncoder::kMaxStrips));
     app.add_option("--publish", publish, "PUB endpoint for frames and health [tcp://*:5550]");
     app.add_option("--control", control, "REP endpoint for clock probes [tcp://*:5552]");
     app.add_option("--config", configFile, "TOML config file (see deploy/config/tracker.toml)");
@@ -118,6 +123,7 @@ int main(int argc, char** argv) {
     if (app.count("--fps")) options.source.fps = fps;
     if (!encoding.empty()) options.encoding = *parseEncoding(encoding);
     if (app.count("--quality")) options.jpegQuality = quality;
+    if (app.count("--jpeg-threads")) options.jpegThreads = jpegThreads;
     if (!publish.empty()) options.publish = publish;
     if (!control.empty()) options.control = control;
     if (!deviceId.empty()) options.deviceId = deviceId;

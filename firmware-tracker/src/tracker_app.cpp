@@ -37,7 +37,7 @@ Result<std::unique_ptr<TrackerApp>> TrackerApp::create(const TrackerOptions& opt
   } else {
     PAONAV_LOG(kWarn, kLog) << "plaintext links (security.mode = plaintext): anyone on the network can read the frames";
   }
-  PAONAV_ASSIGN_OR_RETURN(auto jpeg, JpegEncoder::create());
+  PAONAV_ASSIGN_OR_RETURN(auto jpeg, StripJpegEncoder::create(options.jpegThreads));
   return std::unique_ptr<TrackerApp>(new TrackerApp(options, clock, std::move(source), std::move(streamer),
                                                     std::move(control), std::move(jpeg)));
 }

@@ -51,6 +51,8 @@ Result<TrackerOptions> readTrackerConfig(const TomlDocument& doc, TrackerOptions
   const std::string enc = r.string("encoding.format", encodingName(o.encoding), {"jpeg", "raw"});
   o.encoding = enc == "raw" ? Encoding::kRaw : Encoding::kJpeg;
   o.jpegQuality = static_cast<int>(r.integer("encoding.jpeg_quality", o.jpegQuality, {1, 100}));
+  o.jpegThreads = static_cast<int>(
+      r.integer("encoding.jpeg_threads", o.jpegThreads, {1, StripJpegEncoder::kMaxStrips}));
   o.publish = r.string("network.publish", o.publish);
   o.control = r.string("network.control", o.control);
   o.simEpochNs = r.integer("sim.epoch_ns", o.simEpochNs, {0, 9.2e18});
@@ -71,6 +73,9 @@ Status validateOptions(const TrackerOptions& o) {
                  "camera '" + c + "' is not libcamera[:ID], sim, sim:SCENARIO_FILE or images:PATH");
   if (!(o.source.fps >= 1 && o.source.fps <= 240)) return Error(ErrorCode::kOutOfRange, "fps must be in 1..240");
   if (o.jpegQuality < 1 || o.jpegQuality > 100) return Error(ErrorCode::kOutOfRange, "JPEG quality must be in 1..100");
+  if (o.jpegThreads < 1 || o.jpegThreads > StripJpegEncoder::kMaxStrips)
+    return Error(ErrorCode::kOutOfRange,
+                 "JPEG threads must be in 1.." + std::to_string(StripJpegEncoder::kMaxStrips));
   if (o.deviceId.empty()) return Error(ErrorCode::kInvalidArgument, "device id must not be empty");
   if (o.simEpochNs < 0) return Error(ErrorCode::kOutOfRange, "sim epoch must not be negative");
   PAONAV_TRY(parseSensorMode(o.source.sensorMode));

@@ -1,7 +1,7 @@
 # Tests of the tracking-unit firmware.
 if(TARGET paonav_tracker)
   paonav_add_test(NAME tracker_unit_tests LABEL unit
-    SOURCES encoder_test.cpp control_options_test.cpp frame_timing_test.cpp
+    SOURCES encoder_test.cpp strip_encoder_test.cpp control_options_test.cpp frame_timing_test.cpp
     LIBS paonav::tracker)
   paonav_add_test(NAME tracker_process_tests LABEL integration TIMEOUT 180
     SOURCES tracker_process_test.cpp

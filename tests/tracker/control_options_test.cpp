@@ -94,6 +94,7 @@ lens_position = 6.5
 [encoding]
 format = "raw"
 jpeg_quality = 80
+jpeg_threads = 4
 [network]
 publish = "tcp://*:6000"
 control = "tcp://*:6002"
@@ -121,6 +122,7 @@ level = "debug"
   EXPECT_DOUBLE_EQ(o->source.lensPosition, 6.5);
   EXPECT_EQ(o->encoding, Encoding::kRaw);
   EXPECT_EQ(o->jpegQuality, 80);
+  EXPECT_EQ(o->jpegThreads, 4);
   EXPECT_EQ(o->publish, "tcp://*:6000");
   EXPECT_EQ(o->control, "tcp://*:6002");
   EXPECT_EQ(o->simEpochNs, 42);
@@ -140,6 +142,7 @@ TEST(TrackerOptionsTest, TheShippedExampleConfigIsValid) {
   EXPECT_EQ(o->source.width, d.source.width);
   EXPECT_DOUBLE_EQ(o->source.fps, d.source.fps);
   EXPECT_EQ(o->jpegQuality, d.jpegQuality);
+  EXPECT_EQ(o->jpegThreads, d.jpegThreads);
   EXPECT_EQ(o->publish, d.publish);
   EXPECT_EQ(o->control, d.control);
   EXPECT_EQ(o->deviceId, d.deviceId);
@@ -155,6 +158,10 @@ TEST(TrackerOptionsTest, UnknownKeysAndBadValuesNameTheKey) {
   auto r2 = readTrackerConfig(*bad);
   ASSERT_FALSE(r2.ok());
   EXPECT_NE(r2.error().message.find("encoding.jpeg_quality"), std::string::npos) << r2.error().message;
+  auto threads = parseToml("[encoding]\njpeg_threads = 0\n", "<threads>");
+  auto r4 = readTrackerConfig(*threads);
+  ASSERT_FALSE(r4.ok());
+  EXPECT_NE(r4.error().message.find("encoding.jpeg_threads"), std::string::npos) << r4.error().message;
   auto size = parseToml("[camera]\nsize = \"huge\"\n", "<size>");
   auto r3 = readTrackerConfig(*size);
   ASSERT_FALSE(r3.ok());

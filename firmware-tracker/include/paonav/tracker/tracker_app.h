@@ -13,6 +13,7 @@
 #include "paonav/tracker/encoder.h"
 #include "paonav/tracker/frame_source.h"
 #include "paonav/tracker/streamer.h"
+#include "paonav/tracker/strip_encoder.h"
 
 namespace paonav::tracker {
 
@@ -23,6 +24,9 @@ struct TrackerOptions {
   SourceConfig source;
   Encoding encoding = Encoding::kJpeg;
   int jpegQuality = kDefaultJpegQuality;
+  // Threads encoding each frame, one horizontal strip each (strip_encoder.h):
+  // the encode is on the latency path, and the boards have four cores.
+  int jpegThreads = 2;
   std::string publish = "tcp://*:5550";
   std::string control = "tcp://*:5552";
   std::string deviceId = "tracker-01";
@@ -62,7 +66,7 @@ class TrackerApp {
 
  private:
   TrackerApp(TrackerOptions o, const Clock& clock, std::unique_ptr<FrameSource> source, FrameStreamer streamer,
-             std::unique_ptr<ControlServer> control, JpegEncoder jpeg)
+             std::unique_ptr<ControlServer> control, StripJpegEncoder jpeg)
       : options_(std::move(o)), clock_(clock), source_(std::move(source)), streamer_(std::move(streamer)),
         control_(std::move(control)), jpeg_(std::move(jpeg)) {}
   // readyNs: when the source handed the frame over.
@@ -74,7 +78,7 @@ class TrackerApp {
   std::unique_ptr<FrameSource> source_;
   FrameStreamer streamer_;
   std::unique_ptr<ControlServer> control_;
-  JpegEncoder jpeg_;
+  StripJpegEncoder jpeg_;
   std::string buffer_;
   TimeNs startNs_ = 0;
   // Health accounting since the last report.
