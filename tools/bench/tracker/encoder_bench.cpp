@@ -9,6 +9,7 @@
 #include <string>
 
 #include "paonav/tracker/encoder.h"
+#include "paonav/tracker/strip_encoder.h"
 
 #if PAONAV_TRACKER_SIM
 #include "paonav/common/scenario.h"
@@ -65,6 +66,28 @@ BENCHMARK(BM_JpegEncode)
     ->Name("encode/jpeg/1280x720")
     ->ArgsProduct({{50, 60, 65, 70, 75, 80, 85, 90, 95}})
     ->ArgNames({"quality"})
+    ->Unit(benchmark::kMillisecond);
+
+// The default quality encoded in horizontal strips on that many threads and
+// joined into one JPEG (strip_encoder.h), as paonav-tracker does: wall time
+// is the frame's latency, process CPU its cost (both, per frame).
+void BM_JpegEncodeStrips(benchmark::State& state) {
+  const TestImage& img = testImage();
+  auto encoder = paonav::tracker::StripJpegEncoder::create(static_cast<int>(state.range(0)));
+  const GrayView view{reinterpret_cast<const uint8_t*>(img.pixels.data()), img.width, img.height, img.width};
+  std::string out;
+  for (auto _ : state) {
+    if (!encoder->encode(view, paonav::tracker::kDefaultJpegQuality, &out).ok()) state.SkipWithError("encode failed");
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["bytes_per_frame"] = static_cast<double>(out.size());
+}
+BENCHMARK(BM_JpegEncodeStrips)
+    ->Name("encode/jpeg_strips/1280x720")
+    ->ArgName("threads")
+    ->Arg(1)->Arg(2)->Arg(4)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
     ->Unit(benchmark::kMillisecond);
 
 #if PAONAV_TRACKER_SIM
