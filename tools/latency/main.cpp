@@ -289,13 +289,16 @@ void printWindow(const std::string& name, const nlohmann::json& j) {
   std::printf("\n");
 }
 
-int run(double seconds, bool json, int fps, const std::string& size) {
+int run(double seconds, bool json, int fps, const std::string& size, double exposureUs) {
   // Tracking long enough for the three windows and their settling time.
   hil::ShortWorkflow w;
   w.name = "latency";
   w.seed = 17;
   w.reorientHoldS = 2.0;
   w.reorientations = static_cast<int>(std::ceil((3 * seconds + 12.0) / 3.0)) + 1;
+  // The camera stage is half the exposure (the capture time is its middle):
+  // the exposure is the camera's setting, given here to see its share.
+  if (exposureUs > 0) w.tables = "[camera]\nexposure_us = " + std::to_string(exposureUs) + "\n";
   hil::HilOptions o;
   o.name = "latency";
   o.scenarioToml = hil::scenarioToml(w);
@@ -327,6 +330,7 @@ int run(double seconds, bool json, int fps, const std::string& size) {
   nlohmann::json out;
   out["size"] = size;
   out["fps"] = fps;
+  out["exposure_us"] = s.scenario().spec().camera.exposureUs;
   double load[3] = {0, 0, 0};
   if (::getloadavg(load, 3) == 3) out["load_average_1min_at_start"] = load[0];
   std::vector<std::pair<std::string, Window>> windows(3);
@@ -373,8 +377,9 @@ int run(double seconds, bool json, int fps, const std::string& size) {
   if (json) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
-    std::printf("paonav-latency: %s at %d fps, JPEG, CURVE on every link; load average %.2f -> %.2f\n", size.c_str(),
-                fps, out.value("load_average_1min_at_start", 0.0), out.value("load_average_1min_at_end", 0.0));
+    std::printf("paonav-latency: %s at %d fps, exposure %.0f us, JPEG, CURVE on every link; load average %.2f -> %.2f\n",
+                size.c_str(), fps, out.value("exposure_us", 0.0), out.value("load_average_1min_at_start", 0.0),
+                out.value("load_average_1min_at_end", 0.0));
     printWindow("one nav client", out["one_client"]);
     printWindow("two nav clients", out["two_clients"]);
     printWindow("two nav clients + paonav-web with a page", out["web"]);
@@ -399,10 +404,15 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object (keys such as one_client.capture_to_publish_p50_ms)");
   app.add_option("--fps", fps, "camera frame rate [60]")->check(CLI::Range(1, 120));
   app.add_option("--size", size, "camera frame size WxH [1280x720]");
+  double exposureUs = 0;
+  app.add_option("--exposure-us", exposureUs,
+                 "the simulated camera's exposure, us (its frames are handed over half of it after their capture "
+                 "time) [the scenario's: 8000]")
+      ->check(CLI::Range(100.0, 16000.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  return paonav::latency::run(seconds, json, fps, size);
+  return paonav::latency::run(seconds, json, fps, size, exposureUs);
 }
