@@ -9,8 +9,12 @@ namespace {
 constexpr int kBlock = 8;  // rows and columns of a grayscale JPEG block (its MCU)
 constexpr size_t kMaxRestartInterval = 65535;
 
-uint8_t byteAt(const std::string& s, size_t i) { return static_cast<uint8_t>(s[i]); }
-size_t u16At(const std::string& s, size_t i) { return (static_cast<size_t>(byteAt(s, i)) << 8) | byteAt(s, i + 1); }
+uint8_t byteAt(const std::string& s, size_t i) {
+  return static_cast<uint8_t>(s[i]);
+}
+size_t u16At(const std::string& s, size_t i) {
+  return (static_cast<size_t>(byteAt(s, i)) << 8) | byteAt(s, i + 1);
+}
 
 // Where one strip's parts are: its frame header (SOF0/1), its scan header
 // (SOS) and the entropy-coded data between the scan header and the EOI.
@@ -29,15 +33,18 @@ Result<StripLayout> layoutOf(const std::string& jpeg, size_t index) {
   bool haveSof = false;
   size_t i = 2;
   while (i + 4 <= jpeg.size()) {
-    if (byteAt(jpeg, i) != 0xFF) return Error(ErrorCode::kCorrupt, which + "a segment does not start with a marker");
+    if (byteAt(jpeg, i) != 0xFF)
+      return Error(ErrorCode::kCorrupt, which + "a segment does not start with a marker");
     const uint8_t marker = byteAt(jpeg, i + 1);
     const size_t length = u16At(jpeg, i + 2);
-    if (length < 2 || i + 2 + length > jpeg.size()) return Error(ErrorCode::kCorrupt, which + "a segment overruns");
+    if (length < 2 || i + 2 + length > jpeg.size())
+      return Error(ErrorCode::kCorrupt, which + "a segment overruns");
     if (marker == 0xC0 || marker == 0xC1) {
       if (length != 8 + 3 || byteAt(jpeg, i + 9) != 1)
         return Error(ErrorCode::kInvalidArgument, which + "not a one-component (grayscale) JPEG");
       // Sampling factors 1x1: a block row is 8 image rows.
-      if (byteAt(jpeg, i + 11) != 0x11) return Error(ErrorCode::kInvalidArgument, which + "subsampled component");
+      if (byteAt(jpeg, i + 11) != 0x11)
+        return Error(ErrorCode::kInvalidArgument, which + "subsampled component");
       l.sof = i;
       l.height = static_cast<int>(u16At(jpeg, i + 5));
       l.width = static_cast<int>(u16At(jpeg, i + 7));
@@ -66,14 +73,17 @@ int jpegStripRows(int height, int strips) {
   return std::max(perStrip, 1) * kBlock;
 }
 
-Status joinJpegStrips(const std::vector<std::string>& strips, int width, int height, int stripRows, std::string* out) {
+Status joinJpegStrips(const std::vector<std::string>& strips, int width, int height, int stripRows,
+                      std::string* out) {
   if (strips.empty()) return Error(ErrorCode::kInvalidArgument, "no strips to join");
   if (stripRows <= 0 || stripRows % kBlock != 0)
-    return Error(ErrorCode::kInvalidArgument, "strip height " + std::to_string(stripRows) + " is not a multiple of 8");
+    return Error(ErrorCode::kInvalidArgument,
+                 "strip height " + std::to_string(stripRows) + " is not a multiple of 8");
   const size_t blocksPerRow = static_cast<size_t>((width + kBlock - 1) / kBlock);
   const size_t interval = blocksPerRow * static_cast<size_t>(stripRows / kBlock);
   if (interval > kMaxRestartInterval)
-    return Error(ErrorCode::kOutOfRange, "a strip of " + std::to_string(width) + "x" + std::to_string(stripRows) +
+    return Error(ErrorCode::kOutOfRange, "a strip of " + std::to_string(width) + "x" +
+                                             std::to_string(stripRows) +
                                              " holds more than 65535 blocks (the largest restart interval)");
   std::vector<StripLayout> layouts;
   StripLayout f;  // the first strip's
@@ -81,11 +91,12 @@ Status joinJpegStrips(const std::vector<std::string>& strips, int width, int hei
   for (size_t k = 0; k < strips.size(); ++k) {
     PAONAV_ASSIGN_OR_RETURN(StripLayout l, layoutOf(strips[k], k));
     const bool last = k + 1 == strips.size();
-    if (l.width != width || (!last && l.height != stripRows) || (last && (l.height <= 0 || l.height > stripRows)))
-      return Error(ErrorCode::kInvalidArgument, "strip " + std::to_string(k) + " is " + std::to_string(l.width) + "x" +
-                                                    std::to_string(l.height) + ", expected width " +
-                                                    std::to_string(width) + " and " + std::to_string(stripRows) +
-                                                    (last ? " rows at most" : " rows"));
+    if (l.width != width || (!last && l.height != stripRows) ||
+        (last && (l.height <= 0 || l.height > stripRows)))
+      return Error(ErrorCode::kInvalidArgument,
+                   "strip " + std::to_string(k) + " is " + std::to_string(l.width) + "x" +
+                       std::to_string(l.height) + ", expected width " + std::to_string(width) + " and " +
+                       std::to_string(stripRows) + (last ? " rows at most" : " rows"));
     rows += l.height;
     if (k == 0) f = l;
     layouts.push_back(l);
@@ -103,7 +114,8 @@ Status joinJpegStrips(const std::vector<std::string>& strips, int width, int hei
   out->append(first, 0, f.sos);
   (*out)[f.sof + 5] = static_cast<char>(height >> 8);
   (*out)[f.sof + 6] = static_cast<char>(height & 0xFF);
-  const char dri[6] = {'\xFF', '\xDD', 0, 4, static_cast<char>(interval >> 8), static_cast<char>(interval & 0xFF)};
+  const char dri[6] = {
+      '\xFF', '\xDD', 0, 4, static_cast<char>(interval >> 8), static_cast<char>(interval & 0xFF)};
   out->append(dri, sizeof(dri));
   out->append(first, f.sos, f.dataBegin - f.sos);
   for (size_t k = 0; k < strips.size(); ++k) {
@@ -144,8 +156,8 @@ struct StripJpegEncoder::Pool {
       outputs[k].clear();
       return;
     }
-    const GrayView strip{image.data + static_cast<size_t>(y0) * static_cast<size_t>(image.stride), image.width,
-                         std::min(stripRows, image.height - y0), image.stride};
+    const GrayView strip{image.data + static_cast<size_t>(y0) * static_cast<size_t>(image.stride),
+                         image.width, std::min(stripRows, image.height - y0), image.stride};
     results[k] = encoders[k].encode(strip, quality, &outputs[k]);
   }
 
@@ -168,8 +180,8 @@ StripJpegEncoder::~StripJpegEncoder() = default;
 
 Result<StripJpegEncoder> StripJpegEncoder::create(int strips) {
   if (strips < 1 || strips > kMaxStrips)
-    return Error(ErrorCode::kOutOfRange, "JPEG strips " + std::to_string(strips) + " is outside 1.." +
-                                             std::to_string(kMaxStrips));
+    return Error(ErrorCode::kOutOfRange,
+                 "JPEG strips " + std::to_string(strips) + " is outside 1.." + std::to_string(kMaxStrips));
   auto pool = std::make_unique<Pool>(strips);
   for (int k = 0; k < strips; ++k) {
     PAONAV_ASSIGN_OR_RETURN(JpegEncoder e, JpegEncoder::create());
@@ -182,14 +194,17 @@ Result<StripJpegEncoder> StripJpegEncoder::create(int strips) {
   return StripJpegEncoder(std::move(pool));
 }
 
-int StripJpegEncoder::strips() const { return static_cast<int>(pool_->encoders.size()); }
+int StripJpegEncoder::strips() const {
+  return static_cast<int>(pool_->encoders.size());
+}
 
 Status StripJpegEncoder::encode(const GrayView& image, int quality, std::string* out) {
   if (!pool_) return Error(ErrorCode::kPrecondition, "JPEG strip encoder was moved from");
   Pool& p = *pool_;
   PAONAV_TRY(validateGray(image));
   const int stripRows = jpegStripRows(image.height, strips());
-  const auto blocks = static_cast<size_t>((image.width + kBlock - 1) / kBlock) * static_cast<size_t>(stripRows / kBlock);
+  const auto blocks =
+      static_cast<size_t>((image.width + kBlock - 1) / kBlock) * static_cast<size_t>(stripRows / kBlock);
   // One strip: nothing to share. Strips too large for a restart interval (a
   // frame far wider than any sensor here): one compressor.
   if (p.threads.empty() || blocks > kMaxRestartInterval) return p.encoders[0].encode(image, quality, out);

@@ -31,7 +31,8 @@ v1::RecordEnvelope frameEnvelope(uint64_t session, uint64_t seq, TimeNs capture,
   return e;
 }
 
-v1::RecordEnvelope navEnvelope(uint64_t session, uint64_t seq, TimeNs capture, TimeNs publish, double offsetMs) {
+v1::RecordEnvelope navEnvelope(uint64_t session, uint64_t seq, TimeNs capture, TimeNs publish,
+                               double offsetMs) {
   v1::NavState n;
   n.mutable_header()->set_publish_time_ns(publish);
   n.mutable_detection()->set_frame_session_id(session);
@@ -60,8 +61,8 @@ TEST(StageBreakdownTest, SplitsCaptureToPublishIntoTheFourStagesOnTheHostClock) 
   EXPECT_DOUBLE_EQ(s.cameraMs[0], 4.0);
   EXPECT_DOUBLE_EQ(s.trackerMs[0], 2.25);
   EXPECT_DOUBLE_EQ(s.encodeMs[0], 1.5);
-  EXPECT_DOUBLE_EQ(s.transportMs[0], 0.5);   // 1004.75 - (1006.25 - 2)
-  EXPECT_DOUBLE_EQ(s.paonavdMs[0], 1.75);    // the first nav state carrying the frame
+  EXPECT_DOUBLE_EQ(s.transportMs[0], 0.5);  // 1004.75 - (1006.25 - 2)
+  EXPECT_DOUBLE_EQ(s.paonavdMs[0], 1.75);   // the first nav state carrying the frame
   // The stages add up to capture -> publish on the host clock.
   EXPECT_DOUBLE_EQ(s.cameraMs[0] + s.trackerMs[0] + s.transportMs[0] + s.paonavdMs[0],
                    nsToMs(navPublish - (capture - msToNs(2.0))));
@@ -71,7 +72,8 @@ TEST(StageBreakdownTest, CountsOnlyFramesReceivedInTheWindowThatReachedANavState
   StageBreakdown b;
   b.add(frameEnvelope(kSession, 1, msToNs(10), msToNs(14), msToNs(16), msToNs(17)));  // before the window
   b.add(navEnvelope(kSession, 1, msToNs(10), msToNs(19), 0));
-  b.add(frameEnvelope(kSession, 2, msToNs(110), msToNs(114), msToNs(116), msToNs(117)));  // superseded: no nav
+  b.add(
+      frameEnvelope(kSession, 2, msToNs(110), msToNs(114), msToNs(116), msToNs(117)));  // superseded: no nav
   b.add(frameEnvelope(kSession, 3, msToNs(127), msToNs(131), msToNs(133), msToNs(134)));
   b.add(navEnvelope(kSession, 3, msToNs(127), msToNs(136), 0));
   b.add(frameEnvelope(kSession, 4, msToNs(144), 0, msToNs(150), msToNs(151)));  // no ready time reported

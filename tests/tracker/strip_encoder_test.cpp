@@ -81,7 +81,7 @@ TEST(StripJpegTest, StripRowsAreWholeBlockRowsAndCoverTheImage) {
   EXPECT_EQ(jpegStripRows(720, 2), 360);
   EXPECT_EQ(jpegStripRows(720, 4), 184);  // 90 block rows: 23 + 23 + 23 + 21
   EXPECT_EQ(jpegStripRows(250, 3), 88);
-  EXPECT_EQ(jpegStripRows(8, 4), 8);      // fewer block rows than strips: one row each
+  EXPECT_EQ(jpegStripRows(8, 4), 8);  // fewer block rows than strips: one row each
 }
 
 TEST(StripJpegTest, RefusesAStripCountOutsideItsRange) {

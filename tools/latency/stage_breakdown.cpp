@@ -19,7 +19,8 @@ void StageBreakdown::add(const v1::RecordEnvelope& e) {
     t.encodeUs = f.encode_time_us();
   } else if (e.kind() == v1::RECORD_KIND_NAV) {
     v1::NavState n;
-    if (!n.ParseFromString(e.payload()) || !n.has_detection() || n.detection().frame_capture_time_ns() == 0) return;
+    if (!n.ParseFromString(e.payload()) || !n.has_detection() || n.detection().frame_capture_time_ns() == 0)
+      return;
     const Key key{n.detection().frame_session_id(), n.detection().frame_sequence()};
     // emplace keeps the first: later states repeat the same detection.
     nav_.emplace(key, NavTimes{n.header().publish_time_ns(), n.latency().tracker_clock_offset_ms()});

@@ -40,8 +40,8 @@ class StageBreakdown {
     uint32_t encodeUs = 0;
   };
   struct NavTimes {
-    TimeNs publish = 0;      // host clock
-    double offsetMs = 0;     // tracker - host
+    TimeNs publish = 0;   // host clock
+    double offsetMs = 0;  // tracker - host
   };
   // By (tracker session, frame sequence): a restarted tracker counts again from 0.
   using Key = std::pair<uint64_t, uint64_t>;

@@ -34,7 +34,8 @@ Result<std::unique_ptr<SimSource>> SimSource::create(const Scenario& scenario, c
                                                      TimeNs epochNs, const Clock& clock) {
   if (!(config.fps > 0 && config.fps <= 1000))
     return Error(ErrorCode::kOutOfRange, "fps must be in (0, 1000]");
-  PAONAV_ASSIGN_OR_RETURN(SceneRenderer renderer, SceneRenderer::create(scenario, config.width, config.height));
+  PAONAV_ASSIGN_OR_RETURN(SceneRenderer renderer,
+                          SceneRenderer::create(scenario, config.width, config.height));
   return std::unique_ptr<SimSource>(new SimSource(std::move(renderer), config, epochNs, clock));
 }
 

@@ -27,7 +27,8 @@ namespace paonav::tracker {
 // rest of `height`. Fails, naming what is wrong, on a strip that is not a
 // sequential one-component JPEG of that geometry, or when one strip holds
 // more than 65535 blocks (the largest restart interval).
-Status joinJpegStrips(const std::vector<std::string>& strips, int width, int height, int stripRows, std::string* out);
+Status joinJpegStrips(const std::vector<std::string>& strips, int width, int height, int stripRows,
+                      std::string* out);
 
 // The strips' rows for an image `height` rows high split `strips` ways: a
 // multiple of 8 (one block row), the last strip taking the rest.
