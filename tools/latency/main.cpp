@@ -289,7 +289,7 @@ void printWindow(const std::string& name, const nlohmann::json& j) {
   std::printf("\n");
 }
 
-int run(double seconds, bool json, int fps, const std::string& size, double exposureUs) {
+int run(double seconds, bool json, int fps, const std::string& size, double exposureUs, int jpegThreads) {
   // Tracking long enough for the three windows and their settling time.
   hil::ShortWorkflow w;
   w.name = "latency";
@@ -304,6 +304,7 @@ int run(double seconds, bool json, int fps, const std::string& size, double expo
   o.scenarioToml = hil::scenarioToml(w);
   o.size = size;
   o.fps = fps;
+  if (jpegThreads > 0) o.trackerArgs = {"--jpeg-threads", std::to_string(jpegThreads)};
   std::fprintf(stderr, "paonav-latency: starting the loopback system (%s, %d fps, JPEG, CURVE)\n", size.c_str(), fps);
   auto sys = hil::LoopbackSystem::start(o);
   if (!sys.ok()) {
@@ -331,6 +332,7 @@ int run(double seconds, bool json, int fps, const std::string& size, double expo
   out["size"] = size;
   out["fps"] = fps;
   out["exposure_us"] = s.scenario().spec().camera.exposureUs;
+  if (jpegThreads > 0) out["tracker_jpeg_threads"] = jpegThreads;
   double load[3] = {0, 0, 0};
   if (::getloadavg(load, 3) == 3) out["load_average_1min_at_start"] = load[0];
   std::vector<std::pair<std::string, Window>> windows(3);
@@ -409,10 +411,13 @@ int main(int argc, char** argv) {
                  "the simulated camera's exposure, us (its frames are handed over half of it after their capture "
                  "time) [the scenario's: 8000]")
       ->check(CLI::Range(100.0, 16000.0));
+  int jpegThreads = 0;
+  app.add_option("--jpeg-threads", jpegThreads, "paonav-tracker --jpeg-threads: threads encoding each frame [its default]")
+      ->check(CLI::Range(1, 8));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  return paonav::latency::run(seconds, json, fps, size, exposureUs);
+  return paonav::latency::run(seconds, json, fps, size, exposureUs, jpegThreads);
 }

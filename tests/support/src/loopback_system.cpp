@@ -167,6 +167,7 @@ Status LoopbackSystem::startTracker() {
                                 "--control", loopbackEndpoint(trackerControlPort_),
                                 "--sim-epoch", std::to_string(epoch_)};
   for (auto& a : securityArgs("tracker")) argv.push_back(a);
+  argv.insert(argv.end(), options_.trackerArgs.begin(), options_.trackerArgs.end());
   PAONAV_ASSIGN_OR_RETURN(auto p, ChildProcess::start(argv, dir_ + "/tracker.log"));
   tracker_.emplace(std::move(p));
   return okStatus();

@@ -38,6 +38,7 @@ struct HilOptions {
   double epochLeadS = 2.5;             // scenario time zero this long after start
   double staleTimeoutMs = 150.0;
   bool curve = true;                   // false: every program with --plaintext
+  std::vector<std::string> trackerArgs;  // more paonav-tracker options (e.g. --jpeg-threads 1)
 };
 
 struct NavSample {
