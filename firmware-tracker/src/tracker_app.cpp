@@ -37,12 +37,12 @@ Result<std::unique_ptr<TrackerApp>> TrackerApp::create(const TrackerOptions& opt
   } else {
     PAONAV_LOG(kWarn, kLog) << "plaintext links (security.mode = plaintext): anyone on the network can read the frames";
   }
-  PAONAV_ASSIGN_OR_RETURN(auto jpeg, JpegEncoder::create());
+  PAONAV_ASSIGN_OR_RETURN(auto jpeg, StripJpegEncoder::create(options.jpegThreads));
   return std::unique_ptr<TrackerApp>(new TrackerApp(options, clock, std::move(source), std::move(streamer),
                                                     std::move(control), std::move(jpeg)));
 }
 
-Status TrackerApp::processFrame(Frame frame) {
+Status TrackerApp::processFrame(Frame frame, TimeNs readyNs) {
   ++captured_;
   const GrayView view{frame.data, frame.width, frame.height, frame.stride};
   const TimeNs t0 = clock_.now();
@@ -66,7 +66,7 @@ Status TrackerApp::processFrame(Frame frame) {
     encodeUsSum_ += encodeUs;
     ++encodeCount_;
   }
-  return streamer_.publishFrame(meta, options_.encoding, options_.jpegQuality, std::move(buffer_),
+  return streamer_.publishFrame(meta, readyNs, options_.encoding, options_.jpegQuality, std::move(buffer_),
                                 options_.encoding == Encoding::kJpeg ? encodeUs : 0);
 }
 
@@ -141,7 +141,7 @@ Status TrackerApp::run() {
     }
     consecutiveErrors = 0;
     if (next->has_value()) {
-      if (Status s = processFrame(std::move(**next)); !s.ok()) {
+      if (Status s = processFrame(std::move(**next), clock_.now()); !s.ok()) {
         result = s;
         break;
       }
