@@ -3,18 +3,23 @@
 # fuzz` builds them in build-fuzz/ and runs each for a bounded time.
 #
 # paonav_add_fuzzer(NAME LIBS...) builds fuzz/NAME.cpp (NAME ends in _fuzz)
-# against LIBS, with libFuzzer's main, ASan and UBSan. A new target is one line.
+# against LIBS, with libFuzzer's main, ASan and UBSan, and the shared
+# LLVMFuzzerInitialize (support/fuzz_init.cpp). A new target is one line.
 
 add_library(paonav_fuzz_support STATIC support/fuzz_support.cpp)
 target_include_directories(paonav_fuzz_support PUBLIC support)
 target_link_libraries(paonav_fuzz_support PUBLIC paonav::common PRIVATE paonav_build_flags)
+# An object library, not part of the static one: nothing references
+# LLVMFuzzerInitialize by name, so a static library would leave it out.
+add_library(paonav_fuzz_init OBJECT support/fuzz_init.cpp)
+target_link_libraries(paonav_fuzz_init PRIVATE paonav_fuzz_support paonav_build_flags)
 
 function(paonav_add_fuzzer name)
   if(NOT name MATCHES "_fuzz$")
     message(FATAL_ERROR "paonav_add_fuzzer: '${name}' must end in _fuzz (tools/dev fuzz runs build-fuzz/fuzz/*_fuzz)")
   endif()
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE ${ARGN} paonav_fuzz_support paonav_build_flags)
+  target_link_libraries(${name} PRIVATE ${ARGN} paonav_fuzz_init paonav_fuzz_support paonav_build_flags)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endfunction()
 

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "daemon_link.h"
 #include "fuzz_support.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/daemon/clock_sync.h"
@@ -19,11 +20,6 @@
 using namespace paonav;
 using namespace paonav::daemon;
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const DaemonConfig config;
   static JpegDecoder jpeg;
@@ -31,15 +27,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // The host's clock at reception; the clock and link start fresh for
   // every input, as at paonavd's start, so an input reproduces alone.
   const TimeNs now = 1000 * kNsPerSec;
-  LinkPolicy policy;
-  policy.maxFutureNs = msToNs(config.maxFutureMs);
-  policy.maxAgeNs = msToNs(config.maxFrameAgeMs);
-  policy.maxSequenceJump = static_cast<uint64_t>(config.maxSequenceJump);
-  DeviceLink link("tracker", policy);
+  DeviceLink link("tracker", fuzz::daemonLinkPolicy(config, config.maxFrameAgeMs));
   ClockSync clock;
 
   v1::CameraFrame f;
-  if (!parseMessage(std::string_view(reinterpret_cast<const char*>(data), size), &f, config.maxFrameBytes)
+  if (!parseMessage(paonav::fuzz::asText(data, size), &f, config.maxFrameBytes)
            .ok())
     return 0;
   if (!checkFrameHeader(f, jpeg).ok()) return 0;

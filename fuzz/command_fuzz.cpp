@@ -18,11 +18,6 @@
 using namespace paonav;
 using namespace paonav::daemon;
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   constexpr size_t kMaxCommandBytes = 64 * 1024;  // daemon.cpp, daemon_inputs.cpp
   fuzz::WorkflowRig rig;

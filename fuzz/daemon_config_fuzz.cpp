@@ -8,13 +8,8 @@
 #include "paonav/common/config.h"
 #include "paonav/daemon/config.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  auto doc = paonav::parseToml(std::string_view(reinterpret_cast<const char*>(data), size), "paonavd.toml");
+  auto doc = paonav::parseToml(paonav::fuzz::asText(data, size), "paonavd.toml");
   if (!doc.ok()) return 0;
   (void)paonav::daemon::readDaemonConfig(*doc);
   return 0;

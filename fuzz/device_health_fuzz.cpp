@@ -15,11 +15,6 @@
 using namespace paonav;
 using namespace paonav::daemon;
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   constexpr size_t kMaxHealthBytes = 64 * 1024;  // daemon_inputs.cpp
   DeviceLink link("marker");

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "daemon_link.h"
 #include "fuzz_support.h"
 #include "paonav/common/proto_util.h"
 #include "paonav/daemon/clock_sync.h"
@@ -18,19 +19,9 @@
 using namespace paonav;
 using namespace paonav::daemon;
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const DaemonConfig config;
-  LinkPolicy policy;
-  policy.maxFutureNs = msToNs(config.maxFutureMs);
-  policy.maxAgeNs = msToNs(config.maxImuAgeMs);
-  policy.maxSequenceJump = static_cast<uint64_t>(config.maxSequenceJump);
-  policy.rejectRun = config.rejectRun;
-  DeviceLink link("marker", policy);
+  DeviceLink link("marker", fuzz::daemonLinkPolicy(config, config.maxImuAgeMs));
   ClockSync clock;
   fuzz::WorkflowRig rig;
   TimeNs now = 1000 * kNsPerSec;

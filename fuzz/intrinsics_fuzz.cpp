@@ -10,14 +10,8 @@
 #include "paonav/daemon/intrinsics_file.h"
 #include "paonav/host/pipeline.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string_view text(reinterpret_cast<const char*>(data), size);
-  auto in = paonav::daemon::loadIntrinsicsFile(paonav::fuzz::writeScratchFile("intrinsics.yaml", text));
+  auto in = paonav::daemon::loadIntrinsicsFile(paonav::fuzz::writeScratchFile("intrinsics.yaml", paonav::fuzz::asText(data, size)));
   if (!in.ok()) return 0;
   for (auto [w, h] : {std::pair{in->width, in->height}, std::pair{1280, 720}, std::pair{640, 480}}) {
     auto fitted = paonav::daemon::fitIntrinsics(*in, w, h, true);

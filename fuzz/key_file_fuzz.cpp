@@ -9,23 +9,18 @@
 #include "fuzz_support.h"
 #include "paonav/common/curve_keys.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0) return 0;
-  const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
-  switch (data[0] % 3) {
+  const auto in = paonav::fuzz::selectByFirstByte(data, size);
+  if (!in) return 0;
+  switch (in->selector % 3) {
     case 0:
-      (void)paonav::readSecretKeyFile(paonav::fuzz::writeScratchFile("host.key", text, 0600));
+      (void)paonav::readSecretKeyFile(paonav::fuzz::writeScratchFile("host.key", in->text, 0600));
       break;
     case 1:
-      (void)paonav::readPublicKeyFile(paonav::fuzz::writeScratchFile("host.pub", text));
+      (void)paonav::readPublicKeyFile(paonav::fuzz::writeScratchFile("host.pub", in->text));
       break;
     default:
-      (void)paonav::readAllowList(paonav::fuzz::writeScratchFile("allow.toml", text));
+      (void)paonav::readAllowList(paonav::fuzz::writeScratchFile("allow.toml", in->text));
       break;
   }
   return 0;

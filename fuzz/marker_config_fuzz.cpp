@@ -10,21 +10,16 @@
 #include "paonav/marker/bno055/calibration_profile.h"
 #include "paonav/marker/marker_options.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0) return 0;
-  const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
-  if (data[0] & 1) {
-    auto p = paonav::marker::bno055::CalibrationProfile::fromToml(text, "profile.toml");
+  const auto in = paonav::fuzz::selectByFirstByte(data, size);
+  if (!in) return 0;
+  if (in->selector & 1) {
+    auto p = paonav::marker::bno055::CalibrationProfile::fromToml(in->text, "profile.toml");
     // A profile that was read is written back to the chip's registers.
     if (p.ok()) (void)p->toRegisters();
     return 0;
   }
-  auto doc = paonav::parseToml(text, "marker.toml");
+  auto doc = paonav::parseToml(in->text, "marker.toml");
   if (!doc.ok()) return 0;
   paonav::marker::MarkerOptions opts;
   (void)paonav::marker::applyConfig(*doc, &opts);

@@ -1,14 +1,15 @@
-// libFuzzer target: any bytes through the session recording reader
+// Any bytes through the session recording reader
 // (common/recording_format.h), as paonav-recording and paonav-replay read a
 // file: the header, then every envelope to the end, and the summary.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
+#include "fuzz_support.h"
 #include "paonav/common/recording_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  auto reader = paonav::RecordingReader::fromBuffer(std::string_view(reinterpret_cast<const char*>(data), size));
+  auto reader = paonav::RecordingReader::fromBuffer(paonav::fuzz::asText(data, size));
   if (!reader.ok()) return 0;
   paonav::v1::RecordEnvelope e;
   uint64_t n = 0;

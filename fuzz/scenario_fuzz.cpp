@@ -10,13 +10,8 @@
 #include "paonav/common/config.h"
 #include "paonav/common/scenario.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  auto doc = paonav::parseToml(std::string_view(reinterpret_cast<const char*>(data), size), "scenario.toml");
+  auto doc = paonav::parseToml(paonav::fuzz::asText(data, size), "scenario.toml");
   if (!doc.ok()) return 0;
   auto sc = paonav::Scenario::fromToml(*doc);
   if (!sc.ok()) return 0;

@@ -58,17 +58,12 @@ void loadOne(const std::filesystem::path& path, std::string_view text, bool sign
 
 }  // namespace
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  fuzz::quietLogs();
-  (void)store();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0) return 0;
-  const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
-  const bool sign = data[0] & 4;
-  switch (data[0] & 3) {
+  const auto in = fuzz::selectByFirstByte(data, size);
+  if (!in) return 0;
+  const std::string_view text = in->text;
+  const bool sign = in->selector & 4;
+  switch (in->selector & 3) {
     case 0:
       loadOne(store().calibrationPath(store().options().markerId), text, sign, &StateStore::saveCalibration,
               &StateStore::loadCalibration);

@@ -8,13 +8,8 @@
 #include "paonav/common/config.h"
 #include "paonav/validate/study.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  auto doc = paonav::parseToml(std::string_view(reinterpret_cast<const char*>(data), size), "study.toml");
+  auto doc = paonav::parseToml(paonav::fuzz::asText(data, size), "study.toml");
   if (!doc.ok()) return 0;
   auto study = paonav::validate::parseStudy(*doc);
   if (!study.ok()) return 0;

@@ -8,13 +8,8 @@
 #include "paonav/common/config.h"
 #include "web_options.h"
 
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  paonav::fuzz::quietLogs();
-  return 0;
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  auto doc = paonav::parseToml(std::string_view(reinterpret_cast<const char*>(data), size), "web.toml");
+  auto doc = paonav::parseToml(paonav::fuzz::asText(data, size), "web.toml");
   if (!doc.ok()) return 0;
   auto o = paonav::web::readWebConfig(*doc, {});
   if (o.ok()) (void)paonav::web::validateWebOptions(*o);

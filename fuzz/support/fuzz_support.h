@@ -7,11 +7,28 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 namespace paonav::fuzz {
+
+// The whole input as text (the TOML, YAML, JSON and key-file targets).
+inline std::string_view asText(const uint8_t* data, size_t size) {
+  return {reinterpret_cast<const char*>(data), size};
+}
+
+// For a target that reads several kinds of file: the first byte picks which,
+// the rest is the file. Nothing for an empty input.
+struct Selected {
+  uint8_t selector;
+  std::string_view text;
+};
+inline std::optional<Selected> selectByFirstByte(const uint8_t* data, size_t size) {
+  if (size == 0) return std::nullopt;
+  return Selected{data[0], asText(data + 1, size - 1)};
+}
 
 // A private directory for this process (under $TMPDIR, or /dev/shm when it
 // exists: no disk writes per execution), created on first use and removed at
@@ -31,7 +48,8 @@ std::string joinMessages(const std::vector<std::string>& messages);
 
 // Silences paonav's log and libprotobuf's (a decoder that logs each refusal
 // would spend the run writing to stderr); PAONAV_FUZZ_LOG=1 keeps them, to
-// see why an input was refused.
+// see why an input was refused. Every target's LLVMFuzzerInitialize
+// (support/fuzz_init.cpp, linked into each one) calls it.
 void quietLogs();
 
 }  // namespace paonav::fuzz
