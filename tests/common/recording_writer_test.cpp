@@ -113,6 +113,52 @@ TEST(RecordingWriter, RotatesBySizeAndKeepsTheNewestFiles) {
   std::filesystem::remove_all(dir);
 }
 
+// Waits (up to 10 s, a loaded machine) until the writer's counters satisfy `done`.
+template <typename Pred>
+RecordingCounters waitFor(const RecordingWriter& w, Pred done) {
+  const TimeNs end = MonotonicClock::instance().now() + 10 * kNsPerSec;
+  RecordingCounters c = w.counters();
+  while (!done(c) && MonotonicClock::instance().now() < end) {
+    MonotonicClock::instance().sleepUntil(MonotonicClock::instance().now() + kNsPerMs);
+    c = w.counters();
+  }
+  return c;
+}
+
+TEST(RecordingWriter, FsyncsOnItsOwnOncePerIntervalNotPerRecord) {
+  const auto dir = freshDir("fsync");
+  {
+    // A long interval: the records are written at once, synced once (the
+    // file's start), not again before the interval ends.
+    RecordingOptions o;
+    o.directory = dir / "long";
+    o.fsyncIntervalMs = 60'000;
+    RecordingWriter w(o, {});
+    for (int i = 0; i < 20; ++i) {
+      auto e = imu(i);
+      w.append(e);
+      const auto now = waitFor(w, [&](const RecordingCounters& c) { return c.written == static_cast<uint64_t>(i + 1); });
+      ASSERT_EQ(now.written, static_cast<uint64_t>(i + 1)) << "written without a flush";
+    }
+    EXPECT_EQ(waitFor(w, [](const RecordingCounters& c) { return c.fsyncs >= 1; }).fsyncs, 1u);
+  }
+  {
+    // A short one: what was written is synced without anyone asking.
+    RecordingOptions o;
+    o.directory = dir / "short";
+    o.fsyncIntervalMs = 20;
+    RecordingWriter w(o, {});
+    auto e = imu(0);
+    w.append(e);
+    ASSERT_GE(waitFor(w, [](const RecordingCounters& c) { return c.fsyncs >= 1; }).fsyncs, 1u);
+    e = imu(1);
+    w.append(e);
+    EXPECT_GE(waitFor(w, [](const RecordingCounters& c) { return c.fsyncs >= 2; }).fsyncs, 2u)
+        << "the second record was never synced: the interval does not bound the loss at a power cut";
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(RecordingWriter, AnUnwritableDirectoryIsAProblemNotAStop) {
   const auto base = freshDir("unwritable");
   std::filesystem::create_directories(base);

@@ -19,3 +19,10 @@ if(TARGET paonav::calibrate_camera)
     LIBS paonav::calibrate_camera paonav::daemon_core)
   add_dependencies(calibrate_camera_tests paonav-calibrate-camera)
 endif()
+# paonav-recording export, its frames played by the tracker's image source.
+if(TARGET paonav_record_tools AND TARGET paonav_tracker_core)
+  find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+  paonav_add_test(NAME record_export_tests LABEL unit
+    SOURCES record_export_test.cpp
+    LIBS paonav_record_tools paonav_tracker_core ${OpenCV_LIBS})
+endif()
