@@ -2,7 +2,10 @@
 // gives each file its own header, old files are pruned, and a directory it
 // cannot write is a reported problem, never a blocked or failed append.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <csignal>
 
 #include <algorithm>
 #include <filesystem>
@@ -177,6 +180,52 @@ TEST(RecordingWriter, AnUnwritableDirectoryIsAProblemNotAStop) {
   EXPECT_NE(w.problem().find((base / "file" / "recordings").string()), std::string::npos) << w.problem();
   EXPECT_NE(w.problem().find("Not a directory"), std::string::npos) << w.problem();
   std::filesystem::remove_all(base);
+}
+
+// A full disk, as the process sees one: the file size limit (RLIMIT_FSIZE)
+// makes write() fail with EFBIG part way through a record, as ENOSPC would.
+TEST(RecordingWriter, AFullDiskLosesTheRecordsAfterItNotTheOnesBefore) {
+  const auto dir = freshDir("full");
+  rlimit old{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto oldSignal = std::signal(SIGXFSZ, SIG_IGN);
+  RecordingCounters c;
+  std::string problem;
+  {
+    RecordingOptions o;
+    o.directory = dir;
+    RecordingWriter w(o, {});
+    const rlimit small{30'000, old.rlim_max};
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+    for (int i = 0; i < 400; ++i) {
+      auto e = imu(i, 200);
+      w.append(e);
+    }
+    w.flush();
+    c = w.counters();
+    problem = w.problem();
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &old), 0);
+  }
+  std::signal(SIGXFSZ, oldSignal);
+  EXPECT_EQ(c.records, 400u);
+  EXPECT_GT(c.written, 50u);
+  EXPECT_GT(c.dropped, 0u);
+  EXPECT_EQ(c.written + c.dropped, 400u) << "every record is either in the file or counted as lost";
+  EXPECT_NE(problem.find("writing " + dir.string()), std::string::npos) << problem;
+  EXPECT_NE(problem.find("File too large"), std::string::npos) << problem;
+
+  const auto files = recFiles(dir);
+  ASSERT_EQ(files.size(), 1u) << "no new file within the retry interval";
+  auto r = RecordingReader::fromFile(files[0].string());
+  ASSERT_TRUE(r.ok());
+  v1::RecordEnvelope e;
+  uint64_t n = 0;
+  while (r->next(&e)) EXPECT_EQ(e.sequence(), ++n);
+  EXPECT_EQ(n, c.written) << "every record written before the disk filled reads back, in order";
+  EXPECT_EQ(r->stats().badRecords, 0u);
+  EXPECT_EQ(r->stats().bytes + r->stats().tornTailBytes, std::filesystem::file_size(files[0]))
+      << "the record the disk cut is a torn tail, nothing else";
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
