@@ -53,8 +53,10 @@ bool readSpan(ConfigReader& r, const Scenario& sc, const char* startKey, TimeNs*
 }  // namespace
 
 Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
-  const Scenario base = builtIn();
-  ScenarioSpec s = base.spec();
+  // The built-in scenario's spec is the defaults; generating its motion
+  // costs as much as the file's own, so it is done once.
+  static const ScenarioSpec kDefaults = builtIn().spec();
+  ScenarioSpec s = kDefaults;
   s.occlusions.clear();  // a file states its own occlusions
   ConfigReader r(doc);
   s.name = r.string("name", doc.source);
