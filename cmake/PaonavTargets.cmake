@@ -14,7 +14,8 @@ if(PAONAV_FUZZ)
   # link -fsanitize=fuzzer (fuzz/CMakeLists.txt). UB aborts, so libFuzzer
   # keeps the input that caused it.
   target_compile_options(paonav_build_flags INTERFACE
-    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+    -fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignore.txt)
   target_link_options(paonav_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 target_compile_definitions(paonav_build_flags INTERFACE
