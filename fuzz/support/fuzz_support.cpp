@@ -1,11 +1,12 @@
 #include "fuzz_support.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
+#include <set>
 
 #include <google/protobuf/stubs/logging.h>
 
@@ -44,14 +45,24 @@ const std::filesystem::path& scratchDir() {
 
 std::filesystem::path writeScratchFile(const std::string& name, std::string_view bytes, unsigned mode) {
   const auto path = scratchDir() / name;
-  std::error_code ec;
-  std::filesystem::create_directories(path.parent_path(), ec);
-  {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!f) fatal("cannot write " + path.string());
+  // Once per directory, not per input: a stat per level of the path is a
+  // fifth of a small decoder's execution.
+  static std::set<std::filesystem::path> made;
+  if (made.insert(path.parent_path()).second) {
+    std::error_code ec;
+    std::filesystem::create_directories(path.parent_path(), ec);
   }
-  if (::chmod(path.c_str(), mode) != 0) fatal("cannot chmod " + path.string());
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) fatal("cannot create " + path.string());
+  // fchmod, not the open mode: the file may exist from an earlier input with another mode.
+  bool ok = ::fchmod(fd, mode) == 0;
+  for (size_t done = 0; ok && done < bytes.size();) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    ok = n > 0;
+    if (ok) done += static_cast<size_t>(n);
+  }
+  ::close(fd);
+  if (!ok) fatal("cannot write " + path.string());
   return path;
 }
 

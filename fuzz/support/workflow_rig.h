@@ -3,7 +3,8 @@
 // (IMU samples, commands): the real host pipeline at the default intrinsics,
 // a state store in the scratch directory whose writes and removals go
 // nowhere (an input must not leave state for the next one), and paonavd's
-// default options. A fresh rig per input keeps every input reproducible alone.
+// default options. A fresh pipeline and workflow per input keep every input
+// reproducible alone.
 #include <cstdlib>
 #include <memory>
 
@@ -21,15 +22,23 @@ struct WorkflowRig {
     auto p = host::Pipeline::create(host::PipelineOptions{});
     if (!p.ok()) std::abort();
     pipeline = std::move(p).value();
-    daemon::StateOptions so;
-    so.unixNow = [] { return int64_t{1800000000}; };
-    so.bootId = "fuzz";
-    so.writeFile = [](const std::filesystem::path&, std::string_view) { return okStatus(); };
-    so.removeFile = [](const std::filesystem::path&) { return okStatus(); };
-    auto store = daemon::StateStore::open(scratchDir() / "state", so);
-    if (!store.ok()) std::abort();
-    workflow = std::make_unique<daemon::Workflow>(daemon::WorkflowOptions{}, pipeline.get(),
-                                                  std::move(store).value());
+    workflow = std::make_unique<daemon::Workflow>(daemon::WorkflowOptions{}, pipeline.get(), store());
+  }
+
+  // Opened once (the directories and the host key are files): a store whose
+  // writes go nowhere holds no state, so each rig's copy is a fresh one.
+  static const daemon::StateStore& store() {
+    static const daemon::StateStore s = [] {
+      daemon::StateOptions so;
+      so.unixNow = [] { return int64_t{1800000000}; };
+      so.bootId = "fuzz";
+      so.writeFile = [](const std::filesystem::path&, std::string_view) { return okStatus(); };
+      so.removeFile = [](const std::filesystem::path&) { return okStatus(); };
+      auto opened = daemon::StateStore::open(scratchDir() / "state", so);
+      if (!opened.ok()) std::abort();
+      return std::move(opened).value();
+    }();
+    return s;
   }
 };
 
