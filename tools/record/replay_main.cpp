@@ -33,11 +33,12 @@ and RMS angle differences) and exits 0.
   paonav-replay /var/lib/paonav/recordings
   paonav-replay REC --fusion paper
   paonav-replay REC --set fusion.gate_chi2=9.0 --set input.stale_timeout_ms=250
-  paonav-replay REC --realtime --publish tcp://127.0.0.1:5560   # watch it with paonav watch, paonav-web, Slicer
+  paonav-replay REC --realtime --publish tcp://127.0.0.1:5560   # paonav --plaintext watch, paonav-web --plaintext
 
 As fast as the machine can by default; --realtime sleeps to the recorded
 times. --publish sends each replayed nav state on the "nav" topic (plaintext:
-for a desk, not for the theatre network).)";
+for a desk, not for the theatre network). 3D Slicer cannot watch a replay:
+it reads paonavd's OpenIGTLink server, which a replay does not run.)";
 
 }  // namespace
 
