@@ -24,3 +24,10 @@ if(TARGET paonav::latency_breakdown)
     SOURCES stage_breakdown_test.cpp
     LIBS paonav::latency_breakdown)
 endif()
+# paonav-recording export, its frames played by the tracker's image source.
+if(TARGET paonav_record_tools AND TARGET paonav_tracker_core)
+  find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+  paonav_add_test(NAME record_export_tests LABEL unit
+    SOURCES record_export_test.cpp
+    LIBS paonav_record_tools paonav_tracker_core ${OpenCV_LIBS})
+endif()
