@@ -8,3 +8,10 @@ if(TARGET paonav-validate)
     SOURCES study_run_test.cpp
     LIBS paonav::validate)
 endif()
+# Probes of the accuracy claims (adversarial review of issue 15): each failing
+# test is an open finding (/work/wt/ACCURACY-FINDINGS.md at the time).
+if(TARGET paonav-validate)
+  paonav_add_test(NAME validate_accuracy_adversary_tests LABEL integration TIMEOUT 600
+    SOURCES accuracy_adversary_test.cpp
+    LIBS paonav::validate)
+endif()
