@@ -15,3 +15,10 @@ if(TARGET paonav-validate)
     SOURCES accuracy_adversary_test.cpp
     LIBS paonav::validate)
 endif()
+# The study's error model without rendering (needs the runner: the paper
+# modes' filter options, the reference's angles).
+if(TARGET paonav-validate)
+  paonav_add_test(NAME validate_error_model_tests LABEL unit
+    SOURCES error_model_test.cpp
+    LIBS paonav::validate)
+endif()

@@ -104,9 +104,12 @@ TEST(AccuracyAdversary, PelvisImuWhatIfDriftsIndependentlyOfTheMarkerImu) {
 // gated frames, re-initialises from the marker, which re-aligns R_C_R: after
 // pelvis motion or drift the "paper" mode recovers in a way the printed
 // filter cannot, so the study's paper figures are not the paper's filter.
+// The probe runs the filter with the options the study's paper modes use
+// (fusionOptionsForMode): the finding is about the study's "paper" rows; the
+// host's own default FusionOptions (the product's --fusion paper) keep their
+// gate, which is the filter owner's choice, not the study's.
 TEST(AccuracyAdversary, PaperFilterKeepsItsFirstAlignment) {
-  host::FusionOptions o;
-  o.kind = host::FusionKind::kPaper;
+  const host::FusionOptions o = fusionOptionsForMode(*parseModeSpec("paper"));
   auto f = host::makeOrientationFilter(o);
   ASSERT_TRUE(f->setCalibration(Quat::Identity()).ok());
   const Quat qRI = expQuat(Vec3(0.1, 0.2, 0.3));

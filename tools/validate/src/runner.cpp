@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <memory>
 
 #include "paonav/common/noise.h"
@@ -15,6 +16,7 @@
 #include "paonav/tracker/encoder.h"
 #include "paonav/tracker/sim/scene_renderer.h"
 #include "paonav/validate/imu_source.h"
+#include "paonav/validate/pelvis_imu.h"
 
 namespace paonav::validate {
 namespace {
@@ -33,30 +35,37 @@ struct ModeRun {
 
 AnglePair radiographic(const AcetabularOrientation& o) { return o.radiographic; }
 
-// The what-if IMU on the tracking unit: R_R'_C, the camera in its own
-// gravity-aligned reference, with the marker IMU's noise and heading drift
-// (its own seed and heading).
-Quat pelvisImu(const Scenario& sc, TimeNs t, uint64_t index) {
-  const ImuModel& m = sc.spec().imu;
-  const double yaw = deg2rad(-23.0 + m.yawDriftDegPerMin * nsToSec(t) / 60.0);
-  const Vec3 noise = gaussian3(sc.spec().seed, kStreamScenarioMotion + 14, index) * deg2rad(m.orientationNoiseDeg);
-  return (Quat(rotZ(-yaw)) * sc.pelvisInWorld(t) * sc.spec().camInPelvis.q * expQuat(noise)).normalized();
-}
+}  // namespace
 
-// What the reference tracker reports: the true fragment rotation seen in its
-// own (mis-registered) APP frame, with its bodies' noise, applied to the plan.
 AnglePair referenceAngles(const Scenario& sc, const CaseErrors& errors, double noiseDeg, TimeNs t0, TimeNs tm,
                           uint64_t seed, uint64_t index) {
   const Quat dP = sc.truth(tm).pelvisMarker.q * sc.truth(t0).pelvisMarker.q.conjugate();  // Delta R_P
   const Quat& e = errors.qReferenceRegistration;                                          // R_P_P'
+  // Both ends of its Delta R are measured: the bodies' error now and the one
+  // it had at the t0 capture.
   const Quat body = expQuat(gaussian3(seed, kStreamScenarioMotion + 9, index) * deg2rad(noiseDeg));
-  const Quat dRef = body * e.conjugate() * dP * e;
+  const Quat dRef = body * e.conjugate() * dP * e * errors.qReferenceBodyAtT0.conjugate();
+  // The reference's native axis is the true one; the host's plan may differ
+  // (CaseErrors::hostNative).
   const Vec3 n0 = axisFromRadiographic(sc.spec().plan.side, sc.spec().plan.nativeRadiographic);
   auto o = orientationFromAxis(sc.spec().plan.side, dRef * n0);
   return o ? o->radiographic : AnglePair{std::nan(""), std::nan("")};
 }
 
-}  // namespace
+host::FusionOptions fusionOptionsForMode(const ModeSpec& mode) {
+  host::FusionOptions f;
+  f.kind = host::parseFusionKind(mode.kind).value();
+  if (mode.markerSigmaDeg) f.markerSigmaDeg = *mode.markerSigmaDeg;
+  if (mode.paperProcessNoisePerS) f.paperProcessNoisePerS = *mode.paperProcessNoisePerS;
+  if (f.kind == host::FusionKind::kPaper) {
+    // The paper's filter as printed (eqs. 16-22): every detected marker is an
+    // update, and R_C_R stays the one of its first fix. No innovation gate,
+    // so no run of rejections that would re-initialise (and re-align) it.
+    f.gateChi2 = std::numeric_limits<double>::infinity();
+    f.reinitAfterRejections = std::numeric_limits<int>::max();
+  }
+  return f;
+}
 
 Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOptions& options) {
   if (caseIndex >= study.cases.size()) return Error(ErrorCode::kOutOfRange, "no such case");
@@ -77,8 +86,8 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
     po.markerId = scenario.spec().marker.id;
     po.markerSizeM = scenario.spec().marker.sizeM;
     PAONAV_ASSIGN_OR_RETURN(po.fusion, host::parseFusionKind(ms.kind));
-    if (ms.markerSigmaDeg) po.fusionTuning.markerSigmaDeg = *ms.markerSigmaDeg;
-    if (ms.paperProcessNoisePerS) po.fusionTuning.paperProcessNoisePerS = *ms.paperProcessNoisePerS;
+    po.fusionTuning = fusionOptionsForMode(ms);
+    po.gateChi2 = po.fusionTuning.gateChi2;  // the pipeline's field overrides the tuning's
     PAONAV_ASSIGN_OR_RETURN(auto p, host::Pipeline::create(po));
     const bool usesImu = po.fusion != host::FusionKind::kMarkerOnly;
     runs.push_back({m, ms, usesImu, std::move(p), std::nullopt, std::nullopt});
@@ -90,6 +99,7 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
   host::Pipeline& lead = *leadIt->pipeline;
   const std::string leadName = leadIt->name;
   PAONAV_ASSIGN_OR_RETURN(auto imuSource, ImuSource::create(scenario, study.noise.bno055Registers));
+  const PelvisImu pelvisImu(scenario, errors.pelvisImu);
   std::optional<tracker::JpegEncoder> jpeg;
   if (study.noise.jpegQuality > 0) {
     PAONAV_ASSIGN_OR_RETURN(auto enc, tracker::JpegEncoder::create());
@@ -149,7 +159,7 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
           host::ImuMeasurement mi = m;
           // The camera-frame IMU: R_C_I = R_C_R' R_R'_R R_R_I.
           if (run.spec.pelvisImu && pelvisToMarkerRef)
-            mi.qRI = (pelvisImu(scenario, r->t, static_cast<uint64_t>(nextImu / imuPeriod)).conjugate() *
+            mi.qRI = (pelvisImu.reading(r->t, static_cast<uint64_t>(nextImu / imuPeriod)).conjugate() *
                       *pelvisToMarkerRef * r->qRI).normalized();
           PAONAV_TRY(run.pipeline->addImu(mi));
         }
@@ -223,7 +233,7 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         // IMU epoch for them).
         const host::FrameResult& fr = lastLeadPose->second;
         const TimeNs ts = lastLeadPose->first - kHostOffset;
-        pelvisToMarkerRef = (pelvisImu(scenario, ts, 0) * fr.cameraMarker.q * *qAI * fr.qRIAtFrame.conjugate()).normalized();
+        pelvisToMarkerRef = (pelvisImu.reading(ts, 0) * fr.cameraMarker.q * *qAI * fr.qRIAtFrame.conjugate()).normalized();
         for (ModeRun& run : runs)
           if (run.spec.pelvisImu) run.pipeline->restartImuEpoch();
       } else if (std::any_of(runs.begin(), runs.end(), [](const ModeRun& r) { return r.spec.pelvisImu; })) {
@@ -256,7 +266,8 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
                            " frames, marker found in " + std::to_string(attachFound) + ", pose in " +
                            std::to_string(attachPoses) + ", fused (" + leadName + ") in " +
                            std::to_string(attachFused) + (attachLastGate.empty() ? "" : "; last refusal: " + attachLastGate));
-        host::HipPlan plan{spec.plan.side, spec.plan.nativeRadiographic};
+        // The host's plan: its own native angles, not the reference's.
+        host::HipPlan plan{spec.plan.side, errors.hostNative};
         PAONAV_ASSIGN_OR_RETURN(auto ref, host::TrackingReference::create(*qRP, *qRIt0, *qAI, est.qCA, plan));
         run.reference = ref;
       }

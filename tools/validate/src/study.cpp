@@ -1,11 +1,15 @@
 #include "paonav/validate/study.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include "paonav/common/noise.h"
 
 namespace paonav::validate {
+namespace {
+constexpr double kGravityMps2 = 9.80665;
+}  // namespace
 
 Result<Study> parseStudy(const TomlDocument& doc) {
   Study s;
@@ -37,7 +41,7 @@ Result<Study> parseStudy(const TomlDocument& doc) {
   n.imuOrientationNoiseDeg = r.number("noise.imu_orientation_noise_deg", n.imuOrientationNoiseDeg, {0, 10});
   n.imuTiltBiasDeg = r.number("noise.imu_tilt_bias_deg", n.imuTiltBiasDeg, {0, 10});
   n.gyroScaleError = r.number("noise.gyro_scale_error", n.gyroScaleError, {0, 0.2});
-  n.yawDriftDegPerMin = r.number("noise.yaw_drift_deg_per_min", n.yawDriftDegPerMin, {-60, 60});
+  n.yawDriftDegPerMin = r.number("noise.yaw_drift_deg_per_min", n.yawDriftDegPerMin, {0, 60});
   n.imuLatencyMs = r.number("noise.imu_latency_ms", n.imuLatencyMs, {0, 500});
   n.bno055Registers = r.boolean("noise.bno055_registers", n.bno055Registers);
   n.clockOffsetErrorMs = r.number("noise.clock_offset_error_ms", n.clockOffsetErrorMs, {0, 100});
@@ -47,6 +51,8 @@ Result<Study> parseStudy(const TomlDocument& doc) {
   n.referenceRegistrationDeg = r.number("noise.reference_registration_deg", n.referenceRegistrationDeg, {0, 10});
   n.referenceNoiseDeg = r.number("noise.reference_noise_deg", n.referenceNoiseDeg, {0, 10});
   n.occlusionFraction = r.number("noise.occlusion_fraction", n.occlusionFraction, {0, 1});
+  n.occlusionRun = static_cast<int>(r.integer("noise.occlusion_run", n.occlusionRun, {1, 1000}));
+  n.nativeAxisErrorDeg = r.number("noise.native_axis_error_deg", n.nativeAxisErrorDeg, {0, 20});
   int index = 0;
   for (ConfigReader& c : r.tables("case")) {
     StudyCase sc;
@@ -81,6 +87,62 @@ Result<Study> loadStudy(const std::string& path) {
   return parseStudy(*doc);
 }
 
+namespace {
+
+// One occlusion over reorientations first..last (moves and holds).
+Occlusion hideReorientations(const Scenario& sc, int first, int last) {
+  const Phase* move = sc.findPhase("reorient-move-" + std::to_string(first));
+  const Phase* hold = sc.findPhase("reorient-" + std::to_string(last));
+  return {move->start, hold->end, 1.0};
+}
+
+}  // namespace
+
+Result<std::vector<Occlusion>> occlusionsForCase(const Study& study, const StudyCase& c, const Scenario& sc) {
+  const int n = study.reorientations;
+  const int hidden = static_cast<int>(std::lround(study.noise.occlusionFraction * n));
+  const int run = study.noise.occlusionRun;
+  std::vector<Occlusion> out;
+  if (hidden <= 0) return out;
+  if (run == 1) {
+    // Any `hidden` reorientations, chosen by the case seed.
+    std::vector<std::pair<double, int>> order;
+    for (int k = 1; k <= n; ++k)
+      order.emplace_back(uniform01(c.seed, kStreamScenarioMotion + 8, static_cast<uint64_t>(k)), k);
+    std::sort(order.begin(), order.end());
+    for (int i = 0; i < hidden; ++i) out.push_back(hideReorientations(sc, order[i].second, order[i].second));
+    return out;
+  }
+  // Stretches of `run` reorientations (the last one shorter when `hidden` is
+  // not a multiple), each in its own gap between visible reorientations: the
+  // IMU carries a whole stretch, and the marker is seen between stretches.
+  const int stretches = (hidden + run - 1) / run;
+  const int visible = n - hidden;
+  if (stretches > visible + 1)
+    return Error(ErrorCode::kInvalidArgument,
+                 "noise.occlusion_run = " + std::to_string(run) + " with occlusion_fraction = " +
+                     std::to_string(study.noise.occlusionFraction) + " makes " + std::to_string(stretches) +
+                     " hidden stretches but only " + std::to_string(visible) +
+                     " visible reorientations to separate them: raise occlusion_run or lower the fraction");
+  std::vector<std::pair<double, int>> gaps;
+  for (int g = 0; g <= visible; ++g)
+    gaps.emplace_back(uniform01(c.seed, kStreamScenarioMotion + 8, 1000 + static_cast<uint64_t>(g)), g);
+  std::sort(gaps.begin(), gaps.end());
+  std::vector<bool> chosen(static_cast<size_t>(visible) + 1, false);
+  for (int i = 0; i < stretches; ++i) chosen[static_cast<size_t>(gaps[static_cast<size_t>(i)].second)] = true;
+  int k = 1, left = hidden;
+  for (int g = 0; g <= visible; ++g) {
+    if (chosen[static_cast<size_t>(g)]) {
+      const int len = std::min(run, left);
+      out.push_back(hideReorientations(sc, k, k + len - 1));
+      k += len;
+      left -= len;
+    }
+    ++k;  // the visible reorientation after gap g
+  }
+  return out;
+}
+
 Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   ScenarioSpec s = Scenario::builtIn().spec();
   s.name = study.name + " " + c.name;
@@ -92,11 +154,11 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   s.camera.blurSigmaPx = study.noise.blurSigmaPx;
   s.imu.orientationNoiseDeg = study.noise.imuOrientationNoiseDeg;
   s.imu.tiltBiasDeg = study.noise.imuTiltBiasDeg;
-  s.imu.yawDriftDegPerMin = study.noise.yawDriftDegPerMin;
   s.imu.latencyMs = study.noise.imuLatencyMs;
   const NoiseModel& n = study.noise;
   // Per-case draws (streams kStreamScenarioMotion + 10.. are the study's own).
   const uint64_t draw = kStreamScenarioMotion + 10;
+  s.imu.yawDriftDegPerMin = n.yawDriftDegPerMin * gaussian(c.seed, draw, 2);
   s.imu.gyroScaleError = n.gyroScaleError * gaussian(c.seed, draw, 0);
   s.camera.lineTimeUs = n.lineTimeUs;
   s.camera.motionBlur = n.motionBlur;
@@ -121,23 +183,10 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   s.faults.clear();
   auto generated = Scenario::fromSpec(s);
   if (!generated) return generated.error();
-  // Occlusions: hide the marker through whole reorientations (move and hold),
-  // the given share of them, chosen by the case seed.
-  const int hidden = static_cast<int>(std::lround(study.noise.occlusionFraction * study.reorientations));
-  if (hidden > 0) {
-    std::vector<std::pair<double, int>> order;
-    for (int k = 1; k <= study.reorientations; ++k)
-      order.emplace_back(uniform01(c.seed, kStreamScenarioMotion + 8, static_cast<uint64_t>(k)), k);
-    std::sort(order.begin(), order.end());
-    for (int i = 0; i < hidden; ++i) {
-      const int k = order[static_cast<size_t>(i)].second;
-      const Phase* move = generated->findPhase("reorient-move-" + std::to_string(k));
-      const Phase* hold = generated->findPhase("reorient-" + std::to_string(k));
-      if (move && hold) s.occlusions.push_back({move->start, hold->end, 1.0});
-    }
-    return Scenario::fromSpec(s);
-  }
-  return generated;
+  // The occlusions need the phases' times: generate, then hide.
+  PAONAV_ASSIGN_OR_RETURN(s.occlusions, occlusionsForCase(study, c, *generated));
+  if (s.occlusions.empty()) return generated;
+  return Scenario::fromSpec(s);
 }
 
 CaseErrors drawCaseErrors(const Study& study, const StudyCase& c, const CameraIntrinsics& native) {
@@ -158,6 +207,26 @@ CaseErrors drawCaseErrors(const Study& study, const StudyCase& c, const CameraIn
   k.dist[1] += 0.5 * n.intrinsicsDistortion * gaussian(c.seed, draw, 5);
   e.clockOffsetErrorNs = static_cast<TimeNs>(std::llround(n.clockOffsetErrorMs * 1e6 * gaussian(c.seed, draw, 6)));
   e.qReferenceRegistration = expQuat(gaussian3(c.seed, draw + 1, 0) * deg2rad(n.referenceRegistrationDeg));
+  // The reference's bodies at the t0 capture: the same noise as at each
+  // measurement (the stream's index 0; measurements use their hold's index).
+  e.qReferenceBodyAtT0 = expQuat(gaussian3(c.seed, kStreamScenarioMotion + 9, 0) * deg2rad(n.referenceNoiseDeg));
+  e.hostNative = c.native;
+  if (n.nativeAxisErrorDeg > 0) {
+    const Vec3 n0 = axisFromRadiographic(c.side, c.native);
+    const Quat err = expQuat(gaussian3(c.seed, draw + 1, 1) * deg2rad(n.nativeAxisErrorDeg));
+    if (auto o = orientationFromAxis(c.side, err * n0)) e.hostNative = o->radiographic;
+  }
+  // The pelvis what-if IMU: a chip of the marker IMU's kind with its own
+  // draws (stream draw + 2).
+  PelvisImuErrors& p = e.pelvisImu;
+  const uint64_t pelvisDraw = draw + 2;
+  p.yawDriftDegPerMin = n.yawDriftDegPerMin * gaussian(c.seed, pelvisDraw, 0);
+  p.gyroScaleError = n.gyroScaleError * gaussian(c.seed, pelvisDraw, 1);
+  Vec3 dir = gaussian3(c.seed, pelvisDraw + 1, 0);
+  if (dir.norm() < 1e-9) dir = Vec3::UnitX();
+  p.accelOffsetC = dir.normalized() * (kGravityMps2 * std::tan(deg2rad(n.imuTiltBiasDeg)));
+  p.latencyMs = n.imuLatencyMs;
+  p.orientationNoiseDeg = n.imuOrientationNoiseDeg;
   return e;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "paonav/common/result.h"
+#include "paonav/host/fusion/orientation_filter.h"
 #include "paonav/validate/study.h"
 
 namespace paonav::validate {
@@ -48,6 +49,16 @@ struct CaseResult {
   double framesPerSecond = 0.0;       // simulation speed: frames processed per wall second
   std::vector<Measurement> measurements;
 };
+
+// The filter options a study mode runs with. The paper modes run the
+// published filter as printed: no innovation gate and no re-initialisation.
+host::FusionOptions fusionOptionsForMode(const ModeSpec& mode);
+
+// What the reference tracker reports at tm for the tracking started at t0:
+// the true fragment rotation seen in its own (mis-registered) APP frame,
+// with its bodies' error at both ends, applied to the true native axis.
+AnglePair referenceAngles(const Scenario& sc, const CaseErrors& errors, double noiseDeg, TimeNs t0, TimeNs tm,
+                          uint64_t seed, uint64_t index);
 
 // Errors: the case's scenario cannot be built, calibration or registration
 // fails (the message says which and why), or the marker is never found at t0.

@@ -39,7 +39,10 @@ struct NoiseModel {
   double imuOrientationNoiseDeg = 0.05;   // fused quaternion white noise, 1 sigma per axis
   double imuTiltBiasDeg = 0.1;            // accelerometer offset in the BODY frame, as the tilt it gives
   double gyroScaleError = 0.0;            // scale-factor error, 1 sigma (signed per case)
-  double yawDriftDegPerMin = 0.5;         // IMUPLUS heading drift
+  // IMUPLUS heading drift, 1 sigma of a zero-mean normal drawn per case and
+  // per chip (sign and size): the marker IMU's and the pelvis what-if IMU's
+  // are independent draws, two chips do not drift in lockstep.
+  double yawDriftDegPerMin = 0.5;
   double imuLatencyMs = 10.0;
   bool bno055Registers = false;           // samples through the simulated chip and the real driver
   double clockOffsetErrorMs = 0.0;        // host's marker-vs-tracker clock offset error, 1 sigma
@@ -53,6 +56,14 @@ struct NoiseModel {
   double referenceRegistrationDeg = 0.0;
   double referenceNoiseDeg = 0.2;
   double occlusionFraction = 0.0;         // share of reorientations with the marker hidden
+  // Hidden reorientations come in contiguous stretches of this many (move
+  // and hold each, one occlusion over the whole stretch); 1: each hidden
+  // reorientation chosen on its own.
+  int occlusionRun = 1;
+  // The host's native acetabular axis comes from its own source (its plan),
+  // not the reference's: a per-case rotation of the true native axis, 1 sigma
+  // per axis, degrees. It enters every measurement of a case unattenuated.
+  double nativeAxisErrorDeg = 0.0;
 };
 
 // A fusion mode of the study, from "NAME" or "NAME:OPTION,OPTION,...":
@@ -106,12 +117,32 @@ Result<Study> parseStudy(const TomlDocument& doc);
 // geometry, noise, drift, occlusions and registration error, its printed
 // marker's errors, gyro scale error, pelvis motion and camera shutter.
 Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c);
+// The occlusions of a case on its generated scenario (occlusion_fraction,
+// occlusion_run); an error when the stretches cannot be separated.
+Result<std::vector<Occlusion>> occlusionsForCase(const Study& study, const StudyCase& c, const Scenario& sc);
+
+// The what-if IMU on the tracking unit (a second BNO055 on the pelvis): its
+// own chip's errors, drawn from the case seed independently of the marker's,
+// at the study's magnitudes.
+struct PelvisImuErrors {
+  double yawOffsetDeg = -23.0;            // heading of its reference at time 0 (arbitrary)
+  double yawDriftDegPerMin = 0.0;         // signed
+  Vec3 accelOffsetC = Vec3::Zero();       // accelerometer offset in its body (the camera), m/s^2
+  double gyroScaleError = 0.0;            // signed fraction
+  double latencyMs = 0.0;
+  double orientationNoiseDeg = 0.0;
+};
 
 // The host-side errors of one case, drawn from its seed.
 struct CaseErrors {
   CameraIntrinsics hostIntrinsics;        // what the host is told, at the native size
   TimeNs clockOffsetErrorNs = 0;          // added to every IMU timestamp
   Quat qReferenceRegistration = Quat::Identity();  // reference's APP frame error, R_P_P'
+  // The reference's body error at the t0 capture (R_P' measured at t0 is off
+  // by it): one per case, in every measurement of the case.
+  Quat qReferenceBodyAtT0 = Quat::Identity();
+  AnglePair hostNative;                   // the native angles the host's plan is given
+  PelvisImuErrors pelvisImu;
 };
 CaseErrors drawCaseErrors(const Study& study, const StudyCase& c, const CameraIntrinsics& native);
 
