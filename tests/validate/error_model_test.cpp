@@ -215,5 +215,20 @@ TEST(ErrorModel, LongOcclusionsHideContiguousStretches) {
   EXPECT_NE(bad.error().message.find("occlusion_run"), std::string::npos) << bad.error().message;
 }
 
+// The shipped studies parse and every case of them builds (their occlusion
+// stretches fit), and the realistic one uses the long occlusions and the
+// native-axis error.
+TEST(ErrorModel, ShippedStudiesBuildEveryCase) {
+  for (const char* name : {"paper.toml", "occlusion.toml", "realistic.toml", "paper-setup.toml"}) {
+    auto s = loadStudy(std::string(PAONAV_SOURCE_DIR) + "/tools/validate/studies/" + name);
+    ASSERT_TRUE(s.ok()) << name << ": " << s.error().describe();
+    for (const StudyCase& c : s->cases) EXPECT_TRUE(scenarioForCase(*s, c).ok()) << name << " " << c.name;
+    if (std::string(name) == "realistic.toml") {
+      EXPECT_GT(s->noise.occlusionRun, 1);
+      EXPECT_GT(s->noise.nativeAxisErrorDeg, 0.0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace paonav::validate

@@ -135,6 +135,8 @@ gyro_scale_error = 0.01
 pelvis_motion_deg = 0.5
 wait_before_t0_s = 120
 occlusion_fraction = 0.3
+occlusion_run = 3
+native_axis_error_deg = 1.0
 [[case]]
 seed = 3
 )", "b.toml");
@@ -147,6 +149,7 @@ seed = 3
   for (const Variant& v : variants) {
     EXPECT_EQ(v.study.noise.waitBeforeT0S, 120);        // the workflow stays
     EXPECT_EQ(v.study.noise.occlusionFraction, 0.3);
+    EXPECT_EQ(v.study.noise.occlusionRun, 3);
     int on = 0;
     for (const BudgetSource& src : budgetSources()) on += src.active(v.study.noise);
     if (v.name == "none") EXPECT_EQ(on, 0);
@@ -163,6 +166,8 @@ seed = 3
   bool jpeg = false;
   for (const Variant& v : variants) jpeg = jpeg || v.name == "jpeg";
   EXPECT_TRUE(jpeg);
+  EXPECT_NE(std::find_if(variants.begin(), variants.end(), [](const Variant& v) { return v.name == "native_axis"; }),
+            variants.end());
 }
 
 TEST(Budget, WhatIfsAddPelvisImuModesAndChangeTheDesign) {

@@ -55,7 +55,10 @@ const std::vector<BudgetSource>& budgetSources() {
       {"registration_device", "registration device vs the true APP",
        [](const N& f, N& n) { n.registrationToleranceDeg = f.registrationToleranceDeg; },
        [](const N& n) { return n.registrationToleranceDeg > 0; }},
-      {"reference", "reference tracker's own registration and body noise",
+      {"native_axis", "host's native angles from its own plan, not the reference's",
+       [](const N& f, N& n) { n.nativeAxisErrorDeg = f.nativeAxisErrorDeg; },
+       [](const N& n) { return n.nativeAxisErrorDeg > 0; }},
+      {"reference", "reference tracker's own registration and body noise (at t0 and at each measurement)",
        [](const N& f, N& n) {
          n.referenceRegistrationDeg = f.referenceRegistrationDeg;
          n.referenceNoiseDeg = f.referenceNoiseDeg;
@@ -81,9 +84,11 @@ NoiseModel withoutSources(const NoiseModel& full) {
   n.pelvisMotionDeg = 0;
   n.registrationToleranceDeg = 0;
   n.referenceRegistrationDeg = n.referenceNoiseDeg = 0;
+  n.nativeAxisErrorDeg = 0;
   // The workflow, not an error: kept in every variant.
   n.waitBeforeT0S = full.waitBeforeT0S;
   n.occlusionFraction = full.occlusionFraction;
+  n.occlusionRun = full.occlusionRun;
   return n;
 }
 
