@@ -218,6 +218,8 @@ void Scenario::generate() {
   const TimeNs period = std::max<TimeNs>(1, std::llround(1e9 / std::max(1.0, spec_.imu.rateHz)));
   verticalStart_ = -secToNs(1.0);
   verticalRotation_.assign(1, 0.0);
+  slowVerticalRotation_.assign(1, 0.0);
+  const double threshold = deg2rad(spec_.imu.slowRotationThresholdDps) * nsToSec(period);  // per period
   auto qWIAt = [&](TimeNs at) {
     const auto [pm, wp] = keyAt(at);
     return Quat((wp * pm.q * spec_.qAI).normalized());
@@ -227,20 +229,21 @@ void Scenario::generate() {
     const Quat next = qWIAt(at);
     const Vec3 dW = prev * logQuat(prev.conjugate() * alignSign(next, prev));  // rotation vector in W
     verticalRotation_.push_back(verticalRotation_.back() + dW.z());
+    slowVerticalRotation_.push_back(slowVerticalRotation_.back() + (dW.norm() < threshold ? dW.z() : 0.0));
     prev = next;
   }
 }
 
-double Scenario::verticalRotation(TimeNs t) const {
-  if (verticalRotation_.size() < 2) return 0.0;
+double Scenario::sampled(const std::vector<double>& v, TimeNs t) const {
+  if (v.size() < 2) return 0.0;
   const TimeNs period = std::max<TimeNs>(1, std::llround(1e9 / std::max(1.0, spec_.imu.rateHz)));
   const double x = static_cast<double>(t - verticalStart_) / static_cast<double>(period);
-  if (x <= 0) return verticalRotation_.front();
+  if (x <= 0) return v.front();
   const size_t i = static_cast<size_t>(x);
-  if (i + 1 >= verticalRotation_.size()) return verticalRotation_.back();
+  if (i + 1 >= v.size()) return v.back();
   const double f = x - static_cast<double>(i);
-  const double atZero = verticalRotation_[static_cast<size_t>(-verticalStart_ / period)];
-  return verticalRotation_[i] * (1 - f) + verticalRotation_[i + 1] * f - atZero;
+  const double atZero = v[static_cast<size_t>(-verticalStart_ / period)];
+  return v[i] * (1 - f) + v[i + 1] * f - atZero;
 }
 
 std::pair<Pose, Quat> Scenario::keyAt(TimeNs t) const {
@@ -353,7 +356,11 @@ ImuReading Scenario::imuReading(TimeNs t) const {
   const Quat tiltI = Quat::FromTwoVectors(biasedUpI, upI);
   // Heading: IMUPLUS integrates the gyro about the vertical, so a scale error
   // turns the heading by that fraction of the vertical rotation so far.
-  const Quat headingR(Eigen::AngleAxisd(m.gyroScaleError * verticalRotation(r.t - msToNs(m.latencyMs)), Vec3::UnitZ()));
+  // Below the rate threshold the turn is not integrated at all: the heading
+  // lacks the slow part of the vertical rotation.
+  const TimeNs tl = r.t - msToNs(m.latencyMs);
+  const Quat headingR(
+      Eigen::AngleAxisd(m.gyroScaleError * verticalRotation(tl) - slowVerticalRotation(tl), Vec3::UnitZ()));
   const Vec3 noise = gaussian3(spec_.seed, kStreamImuOrientation, static_cast<uint64_t>(index)) * deg2rad(m.orientationNoiseDeg);
   r.qRI = (headingR * g.qRW * g.qWI * tiltI * expQuat(noise)).normalized();
   // Heading drift also shows in the gyro as a tiny rate about gravity; it is

@@ -77,6 +77,7 @@ Result<Scenario> Scenario::fromToml(const TomlDocument& doc) {
   imu.orientationNoiseDeg = r.number("imu.orientation_noise_deg", imu.orientationNoiseDeg, {0, 10});
   imu.tiltBiasDeg = r.number("imu.tilt_bias_deg", imu.tiltBiasDeg, {0, 10});
   imu.gyroScaleError = r.number("imu.gyro_scale_error", imu.gyroScaleError, {-0.2, 0.2});
+  imu.slowRotationThresholdDps = r.number("imu.slow_rotation_threshold_dps", imu.slowRotationThresholdDps, {0, 100});
   imu.yawOffsetDeg = r.number("imu.yaw_offset_deg", imu.yawOffsetDeg, {-360, 360});
   imu.yawDriftDegPerMin = r.number("imu.yaw_drift_deg_per_min", imu.yawDriftDegPerMin, {-60, 60});
   imu.gyroNoiseDps = r.number("imu.gyro_noise_dps", imu.gyroNoiseDps, {0, 10});

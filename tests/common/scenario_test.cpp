@@ -307,6 +307,34 @@ TEST(Scenario, GyroScaleErrorTurnsTheHeadingByThatFractionOfTheVerticalRotation)
   EXPECT_LT(std::hypot(v.x(), v.y()), 1e-6);  // tilt is held by the accelerometer
 }
 
+// IMUPLUS's rate threshold: rotation slower than it is not integrated, so
+// the heading lacks the vertical rotation turned slowly (integrated here
+// independently, on 1 ms steps), and tilt is untouched.
+TEST(Scenario, RateThresholdDropsTheSlowPartOfTheHeading) {
+  ScenarioSpec s = quietImu();
+  s.imu.slowRotationThresholdDps = 5.0;
+  const Scenario thresholded = *Scenario::fromSpec(s);
+  const Scenario clean = *Scenario::fromSpec(quietImu());
+  const TimeNs end = clean.findPhase("calibration-6")->mid();
+  double slow = 0, all = 0;
+  Quat prev = clean.truth(0).qWI;
+  for (TimeNs t = msToNs(1); t <= end; t += msToNs(1)) {
+    const Quat q = clean.truth(t).qWI;
+    const Vec3 dW = prev * logQuat(prev.conjugate() * alignSign(q, prev));
+    all += dW.z();
+    if (rad2deg(dW.norm()) / 1e-3 < 5.0) slow += dW.z();
+    prev = q;
+  }
+  ASSERT_GT(std::abs(slow), deg2rad(0.2));  // minimum-jerk moves start and end slowly
+  ASSERT_GT(std::abs(all - slow), std::abs(slow));
+  const Quat err = thresholded.imuReading(end).qRI * clean.imuReading(end).qRI.conjugate();  // in R
+  const Vec3 v = logQuat(err);
+  EXPECT_NEAR(v.z(), -slow, 0.05 * std::abs(slow) + deg2rad(0.01));
+  EXPECT_LT(std::hypot(v.x(), v.y()), 1e-6);
+  // Off by default: the built-in chip integrates every rotation.
+  EXPECT_EQ(Scenario::builtIn().spec().imu.slowRotationThresholdDps, 0.0);
+}
+
 TEST(Scenario, WaitBeforeT0KeepsTheMarkerStillAndOutOfView) {
   ScenarioSpec s = Scenario::builtIn().spec();
   s.motion.waitBeforeT0S = 300;

@@ -45,6 +45,9 @@ const std::vector<BudgetSource>& budgetSources() {
        [](const N& n) { return n.yawDriftDegPerMin != 0; }},
       {"imu_latency", "fusion output latency",
        [](const N& f, N& n) { n.imuLatencyMs = f.imuLatencyMs; }, [](const N& n) { return n.imuLatencyMs > 0; }},
+      {"imu_rate_threshold", "IMUPLUS not integrating rotation slower than its threshold",
+       [](const N& f, N& n) { n.imuRateThresholdDps = f.imuRateThresholdDps; },
+       [](const N& n) { return n.imuRateThresholdDps > 0; }},
       {"bno055_registers", "samples through the simulated chip's registers and the driver",
        [](const N& f, N& n) { n.bno055Registers = f.bno055Registers; }, [](const N& n) { return n.bno055Registers; }},
       {"clock_offset", "host's clock-offset error between marker and tracker",
@@ -79,6 +82,7 @@ NoiseModel withoutSources(const NoiseModel& full) {
   n.intrinsicsFocalRel = n.intrinsicsCentrePx = n.intrinsicsDistortion = 0;
   n.printScaleRel = n.cornerErrorMm = n.flatnessMm = 0;
   n.imuOrientationNoiseDeg = n.imuTiltBiasDeg = n.gyroScaleError = n.yawDriftDegPerMin = n.imuLatencyMs = 0;
+  n.imuRateThresholdDps = 0;
   n.bno055Registers = false;
   n.clockOffsetErrorMs = 0;
   n.pelvisMotionDeg = 0;

@@ -43,6 +43,7 @@ Result<Study> parseStudy(const TomlDocument& doc) {
   n.gyroScaleError = r.number("noise.gyro_scale_error", n.gyroScaleError, {0, 0.2});
   n.yawDriftDegPerMin = r.number("noise.yaw_drift_deg_per_min", n.yawDriftDegPerMin, {0, 60});
   n.imuLatencyMs = r.number("noise.imu_latency_ms", n.imuLatencyMs, {0, 500});
+  n.imuRateThresholdDps = r.number("noise.imu_rate_threshold_dps", n.imuRateThresholdDps, {0, 100});
   n.bno055Registers = r.boolean("noise.bno055_registers", n.bno055Registers);
   n.clockOffsetErrorMs = r.number("noise.clock_offset_error_ms", n.clockOffsetErrorMs, {0, 100});
   n.waitBeforeT0S = r.number("noise.wait_before_t0_s", n.waitBeforeT0S, {0, 7200});
@@ -155,6 +156,7 @@ Result<Scenario> scenarioForCase(const Study& study, const StudyCase& c) {
   s.imu.orientationNoiseDeg = study.noise.imuOrientationNoiseDeg;
   s.imu.tiltBiasDeg = study.noise.imuTiltBiasDeg;
   s.imu.latencyMs = study.noise.imuLatencyMs;
+  s.imu.slowRotationThresholdDps = study.noise.imuRateThresholdDps;
   const NoiseModel& n = study.noise;
   // Per-case draws (streams kStreamScenarioMotion + 10.. are the study's own).
   const uint64_t draw = kStreamScenarioMotion + 10;

@@ -74,6 +74,13 @@ struct ImuModel {
   // from the gyro, so the heading error is this times the rotation about the
   // vertical since the fusion started. Tilt is held by the accelerometer.
   double gyroScaleError = 0.0;
+  // IMUPLUS rate threshold, deg/s (0: off): the chip's fusion treats
+  // rotation slower than this as gyro offset and does not integrate it, so
+  // the heading misses every slow turn (tilt is held by the accelerometer).
+  // Reported, not specified: boschsensortec/BNO055_SensorAPI#12 ("a threshold
+  // to prevent drift under small movements"; static at ~3 deg/s, correct
+  // above 5-10 deg/s), Arduino_NineAxesMotion#3 (freezes below ~0.35 rad/s).
+  double slowRotationThresholdDps = 0.0;
   double yawOffsetDeg = 37.0;       // heading of R relative to W at time 0 (arbitrary in IMUPLUS)
   double yawDriftDegPerMin = 0.5;   // IMUPLUS heading drift
   double gyroNoiseDps = 0.1;        // angular-rate white noise, deg/s, 1 sigma
@@ -274,13 +281,17 @@ class Scenario {
   Pose pelvisMarkerAt(TimeNs t) const { return keyAt(t).first; }
   // Rotation about the world vertical integrated since time 0, radians (the
   // heading a gyro scale error multiplies), on the IMU's sample grid.
-  double verticalRotation(TimeNs t) const;
+  double verticalRotation(TimeNs t) const { return sampled(verticalRotation_, t); }
+  // The part of it turned slower than the IMU's rate threshold, radians.
+  double slowVerticalRotation(TimeNs t) const { return sampled(slowVerticalRotation_, t); }
+  double sampled(const std::vector<double>& v, TimeNs t) const;
   void generate();
 
   ScenarioSpec spec_;
   std::vector<Phase> phases_;
   std::vector<Key> keys_;
   std::vector<double> verticalRotation_;  // per IMU period from verticalStart_
+  std::vector<double> slowVerticalRotation_;
   TimeNs verticalStart_ = 0;
   TimeNs duration_ = 0;
 };

@@ -44,6 +44,7 @@ struct NoiseModel {
   // are independent draws, two chips do not drift in lockstep.
   double yawDriftDegPerMin = 0.5;
   double imuLatencyMs = 10.0;
+  double imuRateThresholdDps = 0.0;       // IMUPLUS ignores slower rotation (ImuModel); 0: off
   bool bno055Registers = false;           // samples through the simulated chip and the real driver
   double clockOffsetErrorMs = 0.0;        // host's marker-vs-tracker clock offset error, 1 sigma
   // Workflow and anatomy.
