@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "paonav/validate/pelvis_imu.h"
 #include "paonav/validate/runner.h"
@@ -98,38 +99,26 @@ TEST(ErrorModel, HeadingDriftIsDrawnPerCaseWithBothSigns) {
   for (const StudyCase& c : quiet.cases) EXPECT_EQ(scenarioForCase(quiet, c)->spec().imu.yawDriftDegPerMin, 0.0);
 }
 
-// The study's paper modes are the printed filter: after the camera moves
-// 5 deg with the pelvis (the marker IMU still), no gate, no
-// re-initialisation: R_C_R stays the one of the first fix and the state
-// blends K·y every frame. mekf keeps its gate.
-TEST(ErrorModel, PaperModeRunsThePrintedFilterWithoutGateOrReinit) {
-  const host::FusionOptions o = fusionOptionsForMode(*parseModeSpec("paper:frame"));
-  auto f = host::makeOrientationFilter(o);
-  ASSERT_TRUE(f->setCalibration(Quat::Identity()).ok());
-  const Quat qRI = expQuat(Vec3(0.1, 0.2, 0.3));
-  const Quat z0 = expQuat(Vec3(3.0, 0.1, 0.0));
-  TimeNs t = kNsPerSec;
-  ASSERT_TRUE(f->propagate(t, qRI).ok());
-  ASSERT_TRUE(f->update({t, z0, 0.5}).ok());
-  const Quat firstAlignment = f->estimate().qCR;
-  const Quat moved = (expQuat(Vec3(0.0, deg2rad(5.0), 0.0)) * z0).normalized();
-  int accepted = 0;
-  for (int i = 0; i < 30; ++i) {
-    ASSERT_TRUE(f->propagate(t += 33 * kNsPerMs, qRI).ok());
-    auto u = f->update({t, moved, 0.5});
-    ASSERT_TRUE(u.ok());
-    accepted += u->accepted;
+// The study's paper modes are the printed filter: every detected marker is
+// an update (no gate) and nothing re-initialises it, whatever the options
+// after the name; the other modes keep the host's gate and re-initialisation.
+// (AccuracyAdversary.PaperFilterKeepsItsFirstAlignment runs such a filter
+// through 30 disagreeing frames.)
+TEST(ErrorModel, PaperModesHaveNoGateAndNoReinit) {
+  for (const char* mode : {"paper", "paper:frame", "paper:frame,q=0.001,r=0.8", "paper:pelvis-imu"}) {
+    const host::FusionOptions o = fusionOptionsForMode(*parseModeSpec(mode));
+    EXPECT_EQ(o.kind, host::FusionKind::kPaper) << mode;
+    EXPECT_TRUE(std::isinf(o.gateChi2)) << mode;
+    EXPECT_EQ(o.reinitAfterRejections, std::numeric_limits<int>::max()) << mode;
   }
-  EXPECT_EQ(accepted, 30);
-  EXPECT_EQ(f->estimate().reinitialisations, 0u);
-  EXPECT_LT(rad2deg(angleBetween(f->estimate().qCR, firstAlignment)), 1e-9);
-  // The estimate after an update lies between the IMU's prediction and the
-  // marker: the printed filter blends, it neither follows nor ignores it.
-  const double toMarker = rad2deg(angleBetween(f->estimate().qCA, moved));
-  EXPECT_GT(toMarker, 0.1);
-  EXPECT_LT(toMarker, 4.9);
-  EXPECT_TRUE(std::isfinite(fusionOptionsForMode(*parseModeSpec("mekf")).gateChi2));
-  EXPECT_EQ(fusionOptionsForMode(*parseModeSpec("paper:q=0.001")).paperProcessNoisePerS, 0.001);
+  EXPECT_DOUBLE_EQ(fusionOptionsForMode(*parseModeSpec("paper:q=0.001,r=0.8")).paperProcessNoisePerS, 0.001);
+  EXPECT_DOUBLE_EQ(fusionOptionsForMode(*parseModeSpec("paper:q=0.001,r=0.8")).markerSigmaDeg, 0.8);
+  const host::FusionOptions defaults;
+  for (const char* mode : {"mekf", "marker-only", "imu-only"}) {
+    const host::FusionOptions o = fusionOptionsForMode(*parseModeSpec(mode));
+    EXPECT_EQ(o.gateChi2, defaults.gateChi2) << mode;
+    EXPECT_EQ(o.reinitAfterRejections, defaults.reinitAfterRejections) << mode;
+  }
 }
 
 // The reference measures both ends of its Delta R: at tm = t0 its angles are
