@@ -9,7 +9,7 @@
 #include <cmath>
 #include <limits>
 
-#include "paonav/validate/pelvis_imu.h"
+#include "paonav/validate/imu_source.h"
 #include "paonav/validate/runner.h"
 #include "paonav/validate/study.h"
 

@@ -15,7 +15,7 @@ file(CONFIGURE OUTPUT ${study_cpp} CONTENT
 "// Generated from tools/validate/studies/paper.toml.\nnamespace paonav::validate {\nconst char* defaultStudyToml() {\n  return R\"paonav_study(@study_text@)paonav_study\";\n}\n}  // namespace paonav::validate\n" @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS studies/paper.toml)
 
-add_library(paonav_validate STATIC src/statistics.cpp src/box_plot.cpp src/study.cpp src/pelvis_imu.cpp src/report.cpp src/budget.cpp ${study_cpp})
+add_library(paonav_validate STATIC src/statistics.cpp src/box_plot.cpp src/study.cpp src/report.cpp src/budget.cpp ${study_cpp})
 add_library(paonav::validate ALIAS paonav_validate)
 target_include_directories(paonav_validate PUBLIC include)
 target_link_libraries(paonav_validate PUBLIC paonav::common nlohmann_json::nlohmann_json

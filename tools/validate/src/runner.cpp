@@ -16,7 +16,7 @@
 #include "paonav/tracker/encoder.h"
 #include "paonav/tracker/sim/scene_renderer.h"
 #include "paonav/validate/imu_source.h"
-#include "paonav/validate/pelvis_imu.h"
+#include "paonav/validate/imu_source.h"
 
 namespace paonav::validate {
 namespace {
