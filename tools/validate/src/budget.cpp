@@ -45,6 +45,9 @@ const std::vector<BudgetSource>& budgetSources() {
        [](const N& n) { return n.yawDriftDegPerMin != 0; }},
       {"imu_latency", "fusion output latency",
        [](const N& f, N& n) { n.imuLatencyMs = f.imuLatencyMs; }, [](const N& n) { return n.imuLatencyMs > 0; }},
+      {"imu_rate_threshold", "IMUPLUS not integrating rotation slower than its threshold",
+       [](const N& f, N& n) { n.imuRateThresholdDps = f.imuRateThresholdDps; },
+       [](const N& n) { return n.imuRateThresholdDps > 0; }},
       {"bno055_registers", "samples through the simulated chip's registers and the driver",
        [](const N& f, N& n) { n.bno055Registers = f.bno055Registers; }, [](const N& n) { return n.bno055Registers; }},
       {"clock_offset", "host's clock-offset error between marker and tracker",
@@ -55,7 +58,10 @@ const std::vector<BudgetSource>& budgetSources() {
       {"registration_device", "registration device vs the true APP",
        [](const N& f, N& n) { n.registrationToleranceDeg = f.registrationToleranceDeg; },
        [](const N& n) { return n.registrationToleranceDeg > 0; }},
-      {"reference", "reference tracker's own registration and body noise",
+      {"native_axis", "host's native angles from its own plan, not the reference's",
+       [](const N& f, N& n) { n.nativeAxisErrorDeg = f.nativeAxisErrorDeg; },
+       [](const N& n) { return n.nativeAxisErrorDeg > 0; }},
+      {"reference", "reference tracker's own registration and body noise (at t0 and at each measurement)",
        [](const N& f, N& n) {
          n.referenceRegistrationDeg = f.referenceRegistrationDeg;
          n.referenceNoiseDeg = f.referenceNoiseDeg;
@@ -76,14 +82,17 @@ NoiseModel withoutSources(const NoiseModel& full) {
   n.intrinsicsFocalRel = n.intrinsicsCentrePx = n.intrinsicsDistortion = 0;
   n.printScaleRel = n.cornerErrorMm = n.flatnessMm = 0;
   n.imuOrientationNoiseDeg = n.imuTiltBiasDeg = n.gyroScaleError = n.yawDriftDegPerMin = n.imuLatencyMs = 0;
+  n.imuRateThresholdDps = 0;
   n.bno055Registers = false;
   n.clockOffsetErrorMs = 0;
   n.pelvisMotionDeg = 0;
   n.registrationToleranceDeg = 0;
   n.referenceRegistrationDeg = n.referenceNoiseDeg = 0;
+  n.nativeAxisErrorDeg = 0;
   // The workflow, not an error: kept in every variant.
   n.waitBeforeT0S = full.waitBeforeT0S;
   n.occlusionFraction = full.occlusionFraction;
+  n.occlusionRun = full.occlusionRun;
   return n;
 }
 
