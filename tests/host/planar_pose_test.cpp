@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
+#include "paonav/host/fusion/orientation_filter.h"  // chiSquareQuantile
 #include "paonav/host/pose/planar_pose.h"
 #include "support/synthetic_frame.h"
 
@@ -97,6 +101,78 @@ TEST(PlanarPose, RejectsNonFiniteInput) {
   EXPECT_EQ(estimatePlanarPose(c, 0.035, k, std::nullopt).error().code, ErrorCode::kInvalidArgument);
   auto d = project(k, testing::facingPose(0.2, 30.0), 0.035);
   EXPECT_EQ(estimatePlanarPose(d, 0.0, k, std::nullopt).error().code, ErrorCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace paonav::host
+
+namespace paonav::host {
+namespace {
+
+struct CovCase {
+  double z, tiltDeg, axisDeg, sigmaPx;
+};
+
+class PlanarPoseCovariance : public ::testing::TestWithParam<CovCase> {};
+
+// The Jacobian covariance predicts the spread of the IPPE orientation under
+// corner noise: over many noisy corner sets its NEES averages 3 (within the
+// chi-square 95 % bounds of the mean), and the tilt axes are far less certain
+// than the rotation about the marker's normal.
+TEST_P(PlanarPoseCovariance, PredictsTheOrientationErrorOfNoisyCorners) {
+  const CovCase c = GetParam();
+  const CameraIntrinsics k;
+  const double s = 0.035;
+  const Pose T = testing::facingPose(c.z, c.tiltDeg, c.axisDeg, 0.01, -0.01, 10.0);
+  std::mt19937 rng(17);
+  std::normal_distribution<double> px(0.0, c.sigmaPx);
+  PlanarPoseOptions po;
+  po.cornerSigmaPx = c.sigmaPx;
+  const int trials = 2000;
+  double nees = 0.0;
+  Mat3 cov = Mat3::Zero();
+  for (int i = 0; i < trials; ++i) {
+    auto corners = project(k, T, s);
+    for (auto& p : corners) p += Eigen::Vector2d(px(rng), px(rng));
+    auto r = estimatePlanarPose(corners, s, k, T.q, po);  // the truth picks the solution
+    ASSERT_TRUE(r.ok());
+    const Vec3 e = logQuat(T.q * r->best().cameraMarker.q.conjugate());
+    const Mat3& P = r->best().rotationCovariance;
+    ASSERT_GT(P.determinant(), 0.0);
+    nees += e.dot(P.ldlt().solve(e));
+    cov += P;
+  }
+  nees /= trials;
+  cov /= trials;
+  const double lo = chiSquareQuantile(3 * trials, 0.025) / trials, hi = chiSquareQuantile(3 * trials, 0.975) / trials;
+  Eigen::SelfAdjointEigenSolver<Mat3> es(cov);
+  const Vec3 sd = es.eigenvalues().cwiseSqrt() * kDegPerRad;
+  std::printf("z %.2f m, tilt %.0f deg, %.2f px: mean NEES %.3f in [%.3f, %.3f], sigma axes %.3f %.3f %.3f deg\n", c.z,
+              c.tiltDeg, c.sigmaPx, nees, lo, hi, sd(0), sd(1), sd(2));
+  // The bound allows for the 1 % of trials whose residual inflates sigma.
+  EXPECT_GE(nees, lo - 0.1);
+  EXPECT_LE(nees, hi);
+  EXPECT_GT(sd(2) / sd(0), 2.0) << "anisotropic: tilt vs normal";
+}
+
+INSTANTIATE_TEST_SUITE_P(Poses, PlanarPoseCovariance,
+                         ::testing::Values(CovCase{0.16, 25.0, 30.0, 0.25}, CovCase{0.30, 40.0, 70.0, 0.5},
+                                           CovCase{0.20, 10.0, 0.0, 0.3}));
+// Not covered, measured: near-frontal (10 deg) at 1 px the tilt sigma reaches
+// 2.8 deg, the two IPPE minima merge and the linearisation understates the
+// error (mean NEES 3.8): there the innovation gate and the IMU carry the filter.
+
+TEST(PlanarPose, CovarianceIsAnErrorForABadSigmaAndGrowsWithIt) {
+  const CameraIntrinsics k;
+  const Pose T = testing::facingPose(0.18, 30.0);
+  EXPECT_EQ(planarPoseCovariance(T, 0.035, k, 0.0).error().code, ErrorCode::kInvalidArgument);
+  const auto a = planarPoseCovariance(T, 0.035, k, 0.3).value();
+  const auto b = planarPoseCovariance(T, 0.035, k, 0.6).value();
+  EXPECT_NEAR(b(0, 0) / a(0, 0), 4.0, 1e-9);
+  PlanarPoseOptions po;
+  po.cornerSigmaPx = -1.0;
+  EXPECT_EQ(estimatePlanarPose(project(k, T, 0.035), 0.035, k, std::nullopt, po).error().code,
+            ErrorCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -20,7 +21,92 @@ Pose poseFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return {expQuat(r), Vec3(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2))};
 }
 
+// The 8 projected corner coordinates of the marker at T_C_A.
+std::optional<Eigen::Matrix<double, 8, 1>> projectAll(const Pose& T, const std::array<Vec3, 4>& obj,
+                                                      const CameraIntrinsics& k) {
+  Eigen::Matrix<double, 8, 1> out;
+  for (size_t i = 0; i < 4; ++i) {
+    auto p = k.project(T.apply(obj[i]));
+    if (!p) return std::nullopt;
+    out.segment<2>(static_cast<Eigen::Index>(2 * i)) = *p;
+  }
+  return out;
+}
+
+// Chi-square(2) 99 % quantile over 2: the residual-based corner variance
+// 2 RMS^2 (8 coordinates, 6 parameters fitted) exceeds this multiple of the
+// configured one with 1 % probability when the configured one is right.
+constexpr double kResidualInflationRatio = 9.21 / 2.0;
+
+// d(projected corners) / d[left rotation perturbation in C, translation in
+// C] at T, by central differences: the projection (with distortion) is smooth
+// and the steps are far below any pose error that matters.
+std::optional<Eigen::Matrix<double, 8, 6>> projectionJacobian(const Pose& T, const std::array<Vec3, 4>& obj,
+                                                              const CameraIntrinsics& k) {
+  Eigen::Matrix<double, 8, 6> J;
+  for (int c = 0; c < 6; ++c) {
+    const double h = c < 3 ? 1e-6 : 1e-7;
+    Vec3 d = Vec3::Zero();
+    d(c % 3) = h;
+    Pose plus = T, minus = T;
+    if (c < 3) {
+      plus.q = (expQuat(d) * T.q).normalized();
+      minus.q = (expQuat(-d) * T.q).normalized();
+    } else {
+      plus.t = T.t + d;
+      minus.t = T.t - d;
+    }
+    const auto a = projectAll(plus, obj, k), b = projectAll(minus, obj, k);
+    if (!a || !b) return std::nullopt;
+    J.col(c) = (*a - *b) / (2.0 * h);
+  }
+  return J;
+}
+
+// IPPE is a closed form from the homography, not the reprojection-error
+// minimum. A few Gauss-Newton steps from the chosen solution reach the
+// minimum of its basin, the estimate whose covariance sigma^2 (J^T J)^-1 is.
+// Kept only when it lowers the error and stays near IPPE's (a near-frontal
+// marker's two minima are close: a step must not cross to the other one).
+Pose refineToMinimum(const Pose& T0, const std::array<Eigen::Vector2d, 4>& corners, double markerSizeM,
+                     const CameraIntrinsics& k) {
+  const auto obj = markerCorners(markerSizeM);
+  Eigen::Matrix<double, 8, 1> z;
+  for (size_t i = 0; i < 4; ++i) z.segment<2>(static_cast<Eigen::Index>(2 * i)) = corners[i];
+  Pose T = T0;
+  for (int it = 0; it < 5; ++it) {
+    const auto p = projectAll(T, obj, k);
+    const auto J = projectionJacobian(T, obj, k);
+    if (!p || !J) return T0;
+    const Eigen::Matrix<double, 6, 1> dx = (J->transpose() * *J).ldlt().solve(J->transpose() * (z - *p));
+    if (!dx.allFinite()) return T0;
+    T.q = (expQuat(dx.head<3>()) * T.q).normalized();
+    T.t += dx.tail<3>();
+    if (dx.head<3>().norm() < 1e-10 && dx.tail<3>().norm() < 1e-12) break;
+  }
+  const double before = reprojectionErrorPx(T0, corners, markerSizeM, k);
+  const double after = reprojectionErrorPx(T, corners, markerSizeM, k);
+  if (!(after <= before) || angleBetween(T.q, T0.q) > deg2rad(3.0)) return T0;
+  return T;
+}
+
 }  // namespace
+
+Result<Eigen::Matrix<double, 6, 6>> planarPoseCovariance(const Pose& T, double markerSizeM,
+                                                         const CameraIntrinsics& intrinsics, double sigmaPx) {
+  if (!(sigmaPx > 0.0) || !std::isfinite(sigmaPx))
+    return Error(ErrorCode::kInvalidArgument, "corner sigma must be > 0 px");
+  const auto obj = markerCorners(markerSizeM);
+  const auto J = projectionJacobian(T, obj, intrinsics);
+  if (!J) return Error(ErrorCode::kDegenerate, "a marker corner is behind the camera");
+  const Eigen::Matrix<double, 6, 6> JtJ = J->transpose() * *J;
+  Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(JtJ);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * ldlt.vectorD().maxCoeff()))
+    return Error(ErrorCode::kDegenerate, "the pose Jacobian is singular (marker seen edge-on)");
+  Eigen::Matrix<double, 6, 6> cov = sigmaPx * sigmaPx * ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
+  cov = 0.5 * (cov + cov.transpose());
+  return cov;
+}
 
 double reprojectionErrorPx(const Pose& T, const std::array<Eigen::Vector2d, 4>& corners, double markerSizeM,
                            const CameraIntrinsics& intrinsics) {
@@ -39,6 +125,7 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
                                             const std::optional<Quat>& predictedQCA,
                                             const PlanarPoseOptions& options) {
   if (!(markerSizeM > 0.0)) return Error(ErrorCode::kInvalidArgument, "marker size must be > 0 m");
+  if (!(options.cornerSigmaPx > 0.0)) return Error(ErrorCode::kInvalidArgument, "cornerSigmaPx must be > 0 px");
   for (const auto& c : corners)
     if (!c.allFinite()) return Error(ErrorCode::kInvalidArgument, "marker corner is not finite");
   if (predictedQCA && !predictedQCA->coeffs().allFinite())
@@ -63,7 +150,6 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
     return Error(ErrorCode::kDegenerate, std::string("IPPE failed: ") + e.what());
   }
   if (n < 1) return Error(ErrorCode::kDegenerate, "IPPE returned no pose for the marker corners");
-
   PlanarPoseResult r;
   r.count = std::min(n, 2);
   for (int i = 0; i < r.count; ++i) {
@@ -102,6 +188,20 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
         r.otherPredictionErrorDeg >= options.minPredictionRatio * std::max(r.predictionErrorDeg, 0.5);
   }
   r.poor = chosenErr > options.maxReprojectionErrorPx;
+
+  // The ambiguity test above compares IPPE's own errors; the chosen pose is
+  // then refined and both get their covariance.
+  PoseSolution& chosen = r.solutions[static_cast<size_t>(r.chosen)];
+  chosen.cameraMarker = refineToMinimum(chosen.cameraMarker, corners, markerSizeM, intrinsics);
+  chosen.reprojectionErrorPx = reprojectionErrorPx(chosen.cameraMarker, corners, markerSizeM, intrinsics);
+  for (int i = 0; i < r.count; ++i) {
+    PoseSolution& s = r.solutions[static_cast<size_t>(i)];
+    const double residualVar = 2.0 * s.reprojectionErrorPx * s.reprojectionErrorPx;
+    const double configuredVar = options.cornerSigmaPx * options.cornerSigmaPx;
+    s.cornerSigmaPx = std::sqrt(residualVar > kResidualInflationRatio * configuredVar ? residualVar : configuredVar);
+    if (auto cov = planarPoseCovariance(s.cameraMarker, markerSizeM, intrinsics, s.cornerSigmaPx); cov.ok())
+      s.rotationCovariance = cov->topLeftCorner<3, 3>();
+  }
   return r;
 }
 

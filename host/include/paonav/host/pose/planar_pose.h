@@ -4,6 +4,13 @@
 // is consistent with, and their reprojection errors. Near-frontal views make
 // the two errors almost equal and noise picks the wrong one ("pose flip");
 // the IMU-predicted orientation decides instead whenever it is available.
+//
+// Each solution carries its covariance: the corner pixel noise propagated
+// through the pose, sigma^2 (J^T J)^-1 with J the Jacobian of the four
+// projected corners with respect to [rotation, translation] at the solution.
+// It is strongly anisotropic: a planar marker's rotation about axes in its
+// plane (tilt) is far less certain than about its normal, and the tilt error
+// is correlated with the lateral translation.
 
 #include <array>
 #include <optional>
@@ -23,11 +30,21 @@ struct PlanarPoseOptions {
   double minPredictionRatio = 2.0;
   // ... and the chosen solution is within this of the prediction, degrees.
   double maxPredictionErrorDeg = 15.0;
+  // Corner localisation noise, px, 1 sigma per image coordinate: what the
+  // sub-pixel refinement achieves on this camera. When the solution's own
+  // residual says the corners are worse (2 RMS^2 above the chi-square(2)
+  // 99 % quantile of sigma^2, i.e. 2 RMS^2 > 4.6 sigma^2: the residual of 8
+  // coordinates after fitting 6 parameters), the residual's estimate is used.
+  double cornerSigmaPx = 0.25;
 };
 
 struct PoseSolution {
   Pose cameraMarker;            // T_C_A (metres)
   double reprojectionErrorPx = 0.0;  // RMS over the 4 corners, px
+  // Covariance of R_C_A as a left perturbation in C (R_C_A = Exp(d) R^_C_A),
+  // rad^2, at the corner noise used (cornerSigmaPx or the residual's).
+  Mat3 rotationCovariance = Mat3::Zero();
+  double cornerSigmaPx = 0.0;        // the corner noise the covariance assumes
 };
 
 struct PlanarPoseResult {
@@ -57,6 +74,13 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
                                             const CameraIntrinsics& intrinsics,
                                             const std::optional<Quat>& predictedQCA,
                                             const PlanarPoseOptions& options = {});
+
+// Covariance of the pose [left rotation perturbation in C (rad), translation
+// in C (m)] for independent corner noise of sigmaPx per coordinate, from the
+// projection's Jacobian at T_C_A (the full distortion model). Errors:
+// kDegenerate when a corner is behind the camera or J^T J is singular.
+Result<Eigen::Matrix<double, 6, 6>> planarPoseCovariance(const Pose& cameraMarker, double markerSizeM,
+                                                         const CameraIntrinsics& intrinsics, double sigmaPx);
 
 // RMS reprojection error of the marker at T_C_A against the corners, px.
 double reprojectionErrorPx(const Pose& cameraMarker, const std::array<Eigen::Vector2d, 4>& corners,
