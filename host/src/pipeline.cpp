@@ -31,12 +31,18 @@ Status validateOptions(const PipelineOptions& o) {
   if (o.imuCapacity < 16) return Error(ErrorCode::kInvalidArgument, "imuCapacity must be >= 16 samples");
   const FusionOptions& f = o.fusionTuning;
   for (const auto& [v, name] : {std::pair{f.markerSigmaDeg, "fusionTuning.markerSigmaDeg"},
-                                std::pair{f.imuIncrementSigmaDegPerSqrtS, "fusionTuning.imuIncrementSigmaDegPerSqrtS"},
                                 std::pair{f.markerOnlyRandomWalkDegPerSqrtS, "fusionTuning.markerOnlyRandomWalkDegPerSqrtS"},
                                 std::pair{f.alignmentRandomWalkDegPerSqrtS, "fusionTuning.alignmentRandomWalkDegPerSqrtS"},
                                 std::pair{f.imuAbsoluteSigmaDeg, "fusionTuning.imuAbsoluteSigmaDeg"},
-                                std::pair{f.paperProcessNoisePerS, "fusionTuning.paperProcessNoisePerS"}})
+                                std::pair{f.paperProcessNoisePerS, "fusionTuning.paperProcessNoisePerS"},
+                                std::pair{f.imuWhiteSigmaDeg, "fusionTuning.imuWhiteSigmaDeg"},
+                                std::pair{o.cornerSigmaPx, "cornerSigmaPx"}})
     if (!(v > 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be > 0");
+  for (const auto& [v, name] : {std::pair{f.markerSigmaFloorDeg, "fusionTuning.markerSigmaFloorDeg"},
+                                std::pair{f.imuErrorCorrelationS, "fusionTuning.imuErrorCorrelationS"},
+                                std::pair{f.imuErrorPerRotationDegPerSqrtDeg,
+                                          "fusionTuning.imuErrorPerRotationDegPerSqrtDeg"}})
+    if (!(v >= 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be >= 0");
   if (f.reinitAfterRejections < 1)
     return Error(ErrorCode::kInvalidArgument, "fusionTuning.reinitAfterRejections must be >= 1");
   return okStatus();
@@ -177,6 +183,7 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
     PlanarPoseOptions po;
     po.maxReprojectionErrorPx = options_.maxReprojectionErrorPx;
     po.minIppeRatio = options_.minIppeRatio;
+    po.cornerSigmaPx = options_.cornerSigmaPx;
     auto pose = estimatePlanarPose(det->corners, options_.markerSizeM, options_.intrinsics, predictedQCA, po);
     if (pose.ok()) {
       const PoseSolution& best = pose->best();
@@ -187,6 +194,7 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
       r.ambiguous = pose->ambiguous;
       r.choseByImu = pose->choseByPrediction;
       r.predictionErrorDeg = pose->predictionErrorDeg;
+      r.rotationCovariance = best.rotationCovariance;
       lastPose_ = best.cameraMarker;
       lastPoseT_ = frame.t;
       lastReprojectionErrorPx_ = r.reprojectionErrorPx;
@@ -201,10 +209,12 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
         r.gateReason = "ambiguous IPPE pair (error ratio " + std::to_string(r.ippeRatio) + " < " +
                        std::to_string(options_.minIppeRatio) + ") not resolved by the IMU";
       } else {
-        // Noise grows with the corner error; 0.5 px is what a clean 35 mm
-        // marker at ~15 cm gives.
+        // The isotropic sigma (the paper filter's scalar R) grows with the
+        // corner error; 0.5 px is what a clean 35 mm marker at ~15 cm gives.
+        // mekf and marker-only use the pose Jacobian's covariance.
         MarkerObservation z{frame.t, best.cameraMarker.q,
-                            options_.fusionTuning.markerSigmaDeg * std::max(1.0, r.reprojectionErrorPx / 0.5)};
+                            options_.fusionTuning.markerSigmaDeg * std::max(1.0, r.reprojectionErrorPx / 0.5),
+                            best.rotationCovariance};
         auto u = filter_->update(z);
         if (u.ok()) {
           r.fused = u->accepted;

@@ -254,7 +254,10 @@ TEST(Fusion, AConsistentRunWithYawDriftAndAnOcclusionIsNeverFlagged) {
     const FilterEstimate e = f->estimate();
     if (!e.valid || t < t0 + kNsPerSec) continue;
     ++checked;
-    if (e.disagreement) ++flagged;
+    if (e.disagreement && flagged++ == 0)
+      std::printf("first flag at %.2f s (%s), %.2f s after the occlusion's end, window NIS %.1f / %.1f\n",
+                  nsToSec(t), g.phase ? g.phase->name.c_str() : "?", nsToSec(t - occEnd), e.consistencyNis,
+                  e.consistencyBound);
     if (e.consistencyBound > 0) maxRatio = std::max(maxRatio, e.consistencyNis / e.consistencyBound);
   }
   std::printf("consistent run: %d of %d estimates flagged, largest window NIS / bound %.3f\n", flagged, checked, maxRatio);

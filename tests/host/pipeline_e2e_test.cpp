@@ -198,12 +198,16 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
     const Quat truth = sc.truth(t).cameraMarker.q;
     auto plain = estimatePlanarPose(fr->corners, po.markerSizeM, po.intrinsics, std::nullopt);
     ASSERT_TRUE(plain.ok());
+    // A flip: the pose is nearer the mirrored solution (the one further from
+    // the truth) than the right one. (The chosen pose is refined, so it need
+    // not equal either IPPE solution exactly.)
     const auto wrongChoice = [&](const PlanarPoseResult& r, const Quat& chosen) {
       if (r.count < 2) return false;
       const double d0 = angleBetween(r.solutions[0].cameraMarker.q, truth);
       const double d1 = angleBetween(r.solutions[1].cameraMarker.q, truth);
-      const double dc = angleBetween(chosen, truth);
-      return dc > std::min(d0, d1) + 1e-9;
+      const Quat& right = (d0 <= d1 ? r.solutions[0] : r.solutions[1]).cameraMarker.q;
+      const Quat& mirrored = (d0 <= d1 ? r.solutions[1] : r.solutions[0]).cameraMarker.q;
+      return angleBetween(chosen, mirrored) < angleBetween(chosen, right);
     };
     plainFlips += wrongChoice(*plain, plain->best().cameraMarker.q);
     overruled += fr->choseByImu;
@@ -217,6 +221,77 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
   EXPECT_GT(plainFlips, 0) << "the scenario must flip plain IPPE";
   EXPECT_EQ(fusedFlips, 0);
   EXPECT_GT(fused, frames / 2);
+}
+
+}  // namespace
+}  // namespace paonav::host
+
+namespace paonav::host {
+namespace {
+
+// Issue 15: at pixel noise 8 (gray levels) the pose jitter exceeds the fixed
+// stillness limit and calibration used to abort with 3 pairs. With the limit
+// scaled to the measured jitter the same frames calibrate, and the jackknife
+// standard error shown to the user is of the size of the actual error.
+TEST(PipelineEndToEnd, CalibratesAtPixelNoise8WithTheStillnessLimitScaledToTheJitter) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.pixelNoiseSigma = 8.0;
+  const Scenario sc = Scenario::fromSpec(spec).value();
+  auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720).value();
+  PipelineOptions po;
+  po.intrinsics = renderer.intrinsics();
+  po.markerSizeM = sc.spec().marker.sizeM;
+  auto p = Pipeline::create(po).value();
+  PairCollector scaled;
+  PairCollectorOptions fixedOptions;
+  fixedOptions.jitterFactor = 0.0;  // the limit as configured, whatever the jitter
+  PairCollector fixed(fixedOptions);
+  const TimeNs end = sc.findPhase("transfer-registration")->start;
+  TimeNs tImu = 0;
+  uint64_t k = 0;
+  double reproj = 0.0;
+  int poses = 0;
+  for (TimeNs t = 0; t < end; t += kNsPerSec / 15, ++k) {
+    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
+      const ImuReading r = sc.imuReading(tImu);
+      ImuMeasurement m;
+      m.t = r.t;
+      m.qRI = r.qRI;
+      m.angularRateI = r.angularRateI;
+      m.calibSys = m.calibGyro = m.calibAccel = 3;
+      (void)p->addImu(m);
+    }
+    const auto rf = renderer.render(t, k);
+    auto fr = p->addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+    ASSERT_TRUE(fr.ok());
+    if (!fr->poseValid) continue;
+    reproj += fr->reprojectionErrorPx;
+    ++poses;
+    CalibrationObservation o;
+    o.t = t;
+    o.qCA = fr->cameraMarker.q;
+    o.reprojectionErrorPx = fr->reprojectionErrorPx;
+    o.ambiguous = fr->ambiguous;
+    if (fr->imuAvailable) o.qRI = fr->qRIAtFrame;
+    o.imuMotionDeg = p->imuMotionDeg(t, 0.5);
+    ASSERT_TRUE(scaled.offer(o).ok());
+    ASSERT_TRUE(fixed.offer(o).ok());
+  }
+  const CollectorProgress sp = scaled.progress(), fp = fixed.progress();
+  auto he = calibrateHandEye(scaled.pairs());
+  ASSERT_TRUE(he.ok()) << he.error().describe() << " (" << scaled.pairs().size() << " pairs)";
+  const double err = rad2deg(angleBetween(he->qAI, sc.spec().qAI));
+  std::printf("pixel noise 8: %d poses, mean reprojection %.2f px, jitter %.3f deg/axis, still limit %.2f deg: %d "
+              "pairs (fixed %.2f deg limit: %d pairs); X error %.3f deg, standard error %.3f deg (weakest axis %.3f), "
+              "leave-one-out RMS %.3f deg, spread %.2f\n",
+              poses, reproj / std::max(poses, 1), sp.markerJitterDeg, sp.markerStillLimitDeg, sp.pairs,
+              fp.markerStillLimitDeg, fp.pairs, err, he->standardErrorDeg, he->standardErrorMaxAxisDeg,
+              he->leaveOneOutRmsDeg, he->axisSpread);
+  EXPECT_GE(sp.pairs, 8);
+  EXPECT_GT(sp.pairs, fp.pairs);
+  EXPECT_LT(err, 1.0);
+  EXPECT_GT(he->standardErrorDeg, 0.0);
+  EXPECT_LT(err, 3.0 * he->standardErrorDeg) << "the error shown covers the actual one";
 }
 
 }  // namespace

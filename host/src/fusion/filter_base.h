@@ -11,6 +11,14 @@
 
 namespace paonav::host {
 
+// The noise of one marker observation: the isotropic sigma (the paper
+// filter's scalar R) and the full covariance (left perturbation in C, rad^2;
+// the observation's own, plus the floor, or sigma^2 I without one).
+struct MarkerNoise {
+  double sigmaRad = 0.0;
+  Mat3 covariance = Mat3::Zero();
+};
+
 class FilterBase : public OrientationFilter {
  public:
   explicit FilterBase(const FusionOptions& options) : options_(options) {}
@@ -31,16 +39,16 @@ class FilterBase : public OrientationFilter {
   virtual void doPropagate(double dtS, const std::optional<Quat>& qRI) = 0;
   // Initialise from the first usable observation; false with a reason when
   // it cannot (no IMU at that time, say).
-  virtual bool doInitialise(const Quat& zCA, double sigmaRad, std::string* reason) = 0;
+  virtual bool doInitialise(const Quat& zCA, const MarkerNoise& noise, std::string* reason) = 0;
   // NIS of the observation against the current state (3 dof).
-  virtual double doNis(const Quat& zCA, double sigmaRad) const = 0;
-  virtual void doUpdate(const Quat& zCA, double sigmaRad) = 0;
+  virtual double doNis(const Quat& zCA, const MarkerNoise& noise) const = 0;
+  virtual void doUpdate(const Quat& zCA, const MarkerNoise& noise) = 0;
   virtual void fillEstimate(FilterEstimate* e) const = 0;
   virtual bool ignoresMarker() const { return false; }
   // NIS and its dof of the whole innovation the filter would use, for the
   // consistency test (default: the 3-dof marker NIS).
-  virtual std::pair<double, int> doConsistencyNis(const Quat& zCA, double sigmaRad) const {
-    return {doNis(zCA, sigmaRad), 3};
+  virtual std::pair<double, int> doConsistencyNis(const Quat& zCA, const MarkerNoise& noise) const {
+    return {doNis(zCA, noise), 3};
   }
 
   void recordConsistency(double nis, int dof, bool gated);

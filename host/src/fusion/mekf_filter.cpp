@@ -1,19 +1,32 @@
 // Multiplicative error-state Kalman filter on SO(3) (DESIGN §3 "Fusion").
 //
-// Nominal state: R_C_A (marker attitude in the camera) and R_C_R (IMU
-// reference to camera). Error state, left perturbations in C:
-//   R_C_A = Exp(da) R^_C_A,   R_C_R = Exp(dr) R^_C_R,   x = [da; dr] (6).
-// Propagation (IMU increments): R^_C_A <- R^_C_A · R_A_I · dR_I · R_A_I^T with
-//   dR_I = R_R_I(k-1)^T R_R_I(k); in left-perturbation form F = I and the
-//   increment noise (isotropic) adds sigma_inc^2 dt to P_aa; R_C_R is a random
-//   walk. Without the IMU the attitude is a (faster) random walk; when the
-//   IMU comes back after a hole, the attitude is re-anchored through R^_C_R.
-// Updates at an optical fix, stacked:
-//   marker:  y1 = log(Z R^_C_A^T)                        = da + n_m       (H1 = [I 0])
-//   IMU tie: y2 = log(R^_C_R R_R_I R_A_I^T R^_C_A^T)   = da - dr + n_imu (H2 = [I -I])
-// The second row is what makes R_C_R observable while the marker is seen, so
-// an occlusion starts from the current alignment rather than a stale one.
-// Gating is on y1 alone (3 dof): the marker is the measurement that can be wrong.
+// Nominal state: R_C_A (marker attitude in the camera), R_C_R (IMU reference
+// to camera) and b (the IMU's absolute orientation error, a rotation vector
+// in C), with the model
+//   R_C_A = Exp(n_w) Exp(b) · R_C_R · R_R_I · R_A_I^T,
+// n_w the white noise of one IMU sample. Error state, left perturbations in C:
+//   R_C_A = Exp(da) R^_C_A,  R_C_R = Exp(dr) R^_C_R,  b = b^ + db,  x = [da; dr; db] (9).
+//
+// Why b is a state: the IMU's error is correlated in time (a tilt error that
+// depends on the orientation, latency during motion, gyro scale). Tied to the
+// IMU as white noise at every frame, the filter would average that error
+// away as if it were independent, end up more confident in the IMU than it
+// is, and be worse than the marker alone on a still marker. As a
+// Gauss-Markov state (stationary sigma s_b, correlation time tau, plus growth
+// with the rotation the IMU makes) the IMU contributes only what it knows.
+//
+// Propagation over dt (phi = exp(-dt / tau)):
+//   R_C_R is a random walk (yaw drift, pelvis micro-motion): dr += w_r;
+//   b^ <- phi b^,  db <- phi db + w_b,  Var(w_b) = s_b^2 (1 - phi^2) + k_rot^2 |dR_I| (deg);
+//   with the IMU at the new time the attitude is the model's prediction,
+//   R^_C_A = Exp(b^) R^_C_R R_R_I R_A_I^T, so da = dr + db + n_w (a fresh n_w
+//   per sample: the IMU's white noise neither accumulates nor is counted twice);
+//   without the IMU (a hole) the attitude is a (faster) random walk.
+// Update at an optical fix: y = log(Z R^_C_A^T) = da + n_m (H = [I 0 0]) with
+// n_m the observation's (anisotropic) covariance. Through da = dr + db + n_w
+// it corrects R_C_R and b while the marker is seen, so an occlusion starts
+// from the current alignment; and y is the camera/IMU disagreement itself,
+// so its NIS drives both the gate and the consistency test.
 
 #include <cmath>
 
@@ -25,13 +38,15 @@
 namespace paonav::host {
 namespace {
 
-using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Vec6 = Eigen::Matrix<double, 6, 1>;
+constexpr int kN = 9;
+using MatN = Eigen::Matrix<double, kN, kN>;
+using VecN = Eigen::Matrix<double, kN, 1>;
 
 struct MekfState {
   Quat qCA = Quat::Identity();
   Quat qCR = Quat::Identity();
-  Mat6 P = Mat6::Identity();
+  Vec3 b = Vec3::Zero();
+  MatN P = MatN::Identity();
 };
 
 class MekfFilter final : public FilterBase {
@@ -40,111 +55,135 @@ class MekfFilter final : public FilterBase {
   std::unique_ptr<OrientationFilter> clone() const override { return std::make_unique<MekfFilter>(*this); }
 
  protected:
-  void resetState() override { s_ = MekfState{}; }
-
-  void doPropagate(double dt, const std::optional<Quat>& qRI) override {
-    const double sInc = deg2rad(options_.imuIncrementSigmaDegPerSqrtS);
-    const double sRw = deg2rad(options_.markerOnlyRandomWalkDegPerSqrtS);
-    const double sAl = deg2rad(options_.alignmentRandomWalkDegPerSqrtS);
-    const Mat3 I3 = Mat3::Identity();
-    if (qRI && prevQRI_) {
-      const Quat dRI = prevQRI_->conjugate() * *qRI;
-      s_.qCA = (s_.qCA * (*qAI_) * dRI * qAI_->conjugate()).normalized();
-      s_.P.topLeftCorner<3, 3>() += sInc * sInc * dt * I3;
-    } else if (qRI) {
-      // IMU back after a hole: anchor the attitude on the alignment.
-      s_.qCA = (s_.qCR * (*qRI) * qAI_->conjugate()).normalized();
-      const double sAbs = deg2rad(options_.imuAbsoluteSigmaDeg);
-      s_.P.topLeftCorner<3, 3>() = s_.P.bottomRightCorner<3, 3>() + sAbs * sAbs * I3;
-      s_.P.topRightCorner<3, 3>() = s_.P.bottomRightCorner<3, 3>();
-      s_.P.bottomLeftCorner<3, 3>() = s_.P.bottomRightCorner<3, 3>();
-    } else {
-      s_.P.topLeftCorner<3, 3>() += sRw * sRw * dt * I3;
-    }
-    s_.P.bottomRightCorner<3, 3>() += sAl * sAl * dt * I3;
+  void resetState() override {
+    s_ = MekfState{};
+    rotAnchor_.reset();
+    rotAge_ = 0.0;
   }
 
-  bool doInitialise(const Quat& z, double sigma, std::string* reason) override {
+  void doPropagate(double dt, const std::optional<Quat>& qRI) override {
+    const double sRw = deg2rad(options_.markerOnlyRandomWalkDegPerSqrtS);
+    const double sAl = deg2rad(options_.alignmentRandomWalkDegPerSqrtS);
+    const double phi = decay(dt);
+    const Mat3 I3 = Mat3::Identity();
+    const double rotDeg = qRI ? rotationSinceAnchor(dt, *qRI) : 0.0;
+    s_.b = phi * s_.b;
+    MatN F = MatN::Identity();
+    F.block<3, 3>(6, 6) = phi * I3;
+    s_.P = F * s_.P * F.transpose();
+    s_.P.block<3, 3>(3, 3) += sAl * sAl * dt * I3;
+    s_.P.block<3, 3>(6, 6) += imuErrorIncrementVar(dt, rotDeg) * I3;
+    if (qRI) {
+      s_.qCA = (expQuat(s_.b) * s_.qCR * (*qRI) * qAI_->conjugate()).normalized();
+      MatN J = MatN::Identity();
+      J.block<3, 3>(0, 0).setZero();
+      J.block<3, 3>(0, 3) = I3;
+      J.block<3, 3>(0, 6) = I3;
+      const double sW = deg2rad(options_.imuWhiteSigmaDeg);
+      s_.P = J * s_.P * J.transpose();
+      s_.P.block<3, 3>(0, 0) += sW * sW * I3;
+    } else {
+      s_.P.block<3, 3>(0, 0) += sRw * sRw * dt * I3;
+    }
+    s_.P = 0.5 * (s_.P + s_.P.transpose());
+  }
+
+  bool doInitialise(const Quat& z, const MarkerNoise& noise, std::string* reason) override {
     if (!qRI_) {
       *reason = "no IMU orientation at the frame time to initialise the alignment";
       return false;
     }
     s_.qCA = z;
+    s_.b.setZero();
     s_.qCR = (z * (*qAI_) * qRI_->conjugate()).normalized();
-    const double sAbs = deg2rad(options_.imuAbsoluteSigmaDeg);
+    const double sB = deg2rad(options_.imuAbsoluteSigmaDeg);
+    const double sW = deg2rad(options_.imuWhiteSigmaDeg);
     const double sInit = deg2rad(options_.initialAlignmentSigmaDeg);
     const Mat3 I3 = Mat3::Identity();
+    const Mat3& Rm = noise.covariance;
+    // R^_C_R was computed from Z: dr = da - db - n_w (+ the initial doubt).
     s_.P.setZero();
-    s_.P.topLeftCorner<3, 3>() = sigma * sigma * I3;
-    // dr = da - n_imu: correlated with the attitude error.
-    s_.P.topRightCorner<3, 3>() = sigma * sigma * I3;
-    s_.P.bottomLeftCorner<3, 3>() = sigma * sigma * I3;
-    s_.P.bottomRightCorner<3, 3>() = (sigma * sigma + sAbs * sAbs + sInit * sInit) * I3;
+    s_.P.block<3, 3>(0, 0) = Rm;
+    s_.P.block<3, 3>(0, 3) = s_.P.block<3, 3>(3, 0) = Rm;
+    s_.P.block<3, 3>(3, 3) = Rm + (sB * sB + sW * sW + sInit * sInit) * I3;
+    s_.P.block<3, 3>(3, 6) = s_.P.block<3, 3>(6, 3) = -sB * sB * I3;
+    s_.P.block<3, 3>(6, 6) = sB * sB * I3;
     return true;
   }
 
-  double doNis(const Quat& z, double sigma) const override {
+  double doNis(const Quat& z, const MarkerNoise& noise) const override {
     const Vec3 y = logQuat(z * s_.qCA.conjugate());
-    const Mat3 S = s_.P.topLeftCorner<3, 3>() + sigma * sigma * Mat3::Identity();
+    const Mat3 S = s_.P.topLeftCorner<3, 3>() + noise.covariance;
     return y.dot(S.ldlt().solve(y));
   }
 
-  // The stacked marker + IMU-tie innovation: a drifting or spoofed IMU shows
-  // in the tie row long before the marker row alone is gated.
-  std::pair<double, int> doConsistencyNis(const Quat& z, double sigma) const override {
-    if (!qRI_) return {doNis(z, sigma), 3};
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  void doUpdate(const Quat& z, const MarkerNoise& noise) override {
+    const Vec3 y = logQuat(z * s_.qCA.conjugate());
+    Eigen::Matrix<double, 3, kN> H = Eigen::Matrix<double, 3, kN>::Zero();
     H.block<3, 3>(0, 0).setIdentity();
-    H.block<3, 3>(3, 0).setIdentity();
-    H.block<3, 3>(3, 3) = -Mat3::Identity();
-    Vec6 y;
-    y.head<3>() = logQuat(z * s_.qCA.conjugate());
-    y.tail<3>() = logQuat(s_.qCR * (*qRI_) * qAI_->conjugate() * s_.qCA.conjugate());
-    const double sAbs = deg2rad(options_.imuAbsoluteSigmaDeg);
-    Mat6 R = Mat6::Zero();
-    R.topLeftCorner<3, 3>() = sigma * sigma * Mat3::Identity();
-    R.bottomRightCorner<3, 3>() = sAbs * sAbs * Mat3::Identity();
-    const Mat6 S = H * s_.P * H.transpose() + R;
-    return {y.dot(S.ldlt().solve(y)), 6};
-  }
-
-  void doUpdate(const Quat& z, double sigma) override {
-    const bool tie = qRI_.has_value();
-    const int m = tie ? 6 : 3;
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, 6);
-    Eigen::VectorXd y(m);
-    Eigen::MatrixXd R = Eigen::MatrixXd::Zero(m, m);
-    H.block<3, 3>(0, 0).setIdentity();
-    y.head<3>() = logQuat(z * s_.qCA.conjugate());
-    R.block<3, 3>(0, 0) = sigma * sigma * Mat3::Identity();
-    if (tie) {
-      const double sAbs = deg2rad(options_.imuAbsoluteSigmaDeg);
-      H.block<3, 3>(3, 0).setIdentity();
-      H.block<3, 3>(3, 3) = -Mat3::Identity();
-      const Quat mapped = s_.qCR * (*qRI_) * qAI_->conjugate();
-      y.tail<3>() = logQuat(mapped * s_.qCA.conjugate());
-      R.block<3, 3>(3, 3) = sAbs * sAbs * Mat3::Identity();
-    }
-    const Eigen::MatrixXd S = H * s_.P * H.transpose() + R;
-    const Eigen::MatrixXd K = s_.P * H.transpose() * S.ldlt().solve(Eigen::MatrixXd::Identity(m, m));
-    const Vec6 dx = K * y;
-    s_.qCA = (expQuat(dx.head<3>()) * s_.qCA).normalized();
-    s_.qCR = (expQuat(dx.tail<3>()) * s_.qCR).normalized();
-    const Mat6 IKH = Mat6::Identity() - K * H;
-    s_.P = IKH * s_.P * IKH.transpose() + K * R * K.transpose();
+    const Mat3 S = s_.P.topLeftCorner<3, 3>() + noise.covariance;
+    const Eigen::Matrix<double, kN, 3> K = s_.P * H.transpose() * S.ldlt().solve(Mat3::Identity());
+    const VecN dx = K * y;
+    const MatN IKH = MatN::Identity() - K * H;
+    s_.P = IKH * s_.P * IKH.transpose() + K * noise.covariance * K.transpose();
     s_.P = 0.5 * (s_.P + s_.P.transpose());
+    s_.qCA = (expQuat(dx.segment<3>(0)) * s_.qCA).normalized();
+    s_.qCR = (expQuat(dx.segment<3>(3)) * s_.qCR).normalized();
+    s_.b += dx.segment<3>(6);
   }
 
   void fillEstimate(FilterEstimate* e) const override {
     e->qCA = s_.qCA;
-    e->qCR = s_.qCR;
+    // The alignment that maps the IMU into C now (R_C_A = qCR R_R_I R_A_I^T):
+    // R_C_R with the IMU's current error b, whose split between the two is
+    // only known through their dynamics.
+    e->qCR = (expQuat(s_.b) * s_.qCR).normalized();
+    e->imuErrorC = s_.b;
     e->covariance = s_.P.topLeftCorner<3, 3>();
-    Eigen::SelfAdjointEigenSolver<Mat3> es(s_.P.bottomRightCorner<3, 3>());
+    Eigen::Matrix<double, 3, kN> G = Eigen::Matrix<double, 3, kN>::Zero();
+    G.block<3, 3>(0, 3).setIdentity();
+    G.block<3, 3>(0, 6).setIdentity();
+    Eigen::SelfAdjointEigenSolver<Mat3> es(G * s_.P * G.transpose());
     e->alignmentSigmaDeg = rad2deg(std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
   }
 
  private:
+  // The IMU's rotation for the motion-driven growth of b, measured over at
+  // least kRotationWindowS: sample to sample, the white noise of two samples
+  // (~0.12 deg at 0.05 deg per axis) would count as rotation at 100 Hz
+  // (~12 deg/s of spurious motion on a still marker). The expected noise
+  // norm over the window is subtracted. 0 until a window closes.
+  double rotationSinceAnchor(double dt, const Quat& qRI) {
+    rotAge_ += dt;
+    if (!rotAnchor_) {
+      rotAnchor_ = qRI;
+      rotAge_ = 0.0;
+      return 0.0;
+    }
+    if (rotAge_ < kRotationWindowS) return 0.0;
+    const double noiseDeg = std::sqrt(6.0) * options_.imuWhiteSigmaDeg;  // E|n_k - n_j| ~ sqrt(2 * 3) sigma
+    const double rot = std::max(0.0, rad2deg(angleBetween(*rotAnchor_, qRI)) - noiseDeg);
+    rotAnchor_ = qRI;
+    rotAge_ = 0.0;
+    return rot;
+  }
+  static constexpr double kRotationWindowS = 0.2;
+
+  double decay(double dt) const {
+    return options_.imuErrorCorrelationS > 0.0 ? std::exp(-dt / options_.imuErrorCorrelationS) : 0.0;
+  }
+
+  // Variance added to each axis of b over dt while the IMU turned rotDeg.
+  double imuErrorIncrementVar(double dt, double rotDeg) const {
+    const double sB = deg2rad(options_.imuAbsoluteSigmaDeg);
+    const double phi = decay(dt);
+    const double kRot = deg2rad(options_.imuErrorPerRotationDegPerSqrtDeg);
+    return sB * sB * (1.0 - phi * phi) + kRot * kRot * rotDeg;
+  }
+
   MekfState s_;
+  std::optional<Quat> rotAnchor_;   // R_R_I at the start of the rotation window
+  double rotAge_ = 0.0;             // s since then
 };
 
 }  // namespace

@@ -45,12 +45,13 @@ double qualityFrom(double sigmaDeg, bool optical) {
 
 double chiSquareQuantile(int dof, double p) {
   if (dof <= 0) return 0.0;
-  // Upper-tail normal quantile, Abramowitz & Stegun 26.2.23 (|error| < 5e-4).
+  // Normal quantile, Abramowitz & Stegun 26.2.23 (|error| < 5e-4) on the
+  // smaller tail, mirrored for p < 0.5 (the lower bound of a NEES test).
   const double q = std::clamp(p, 1e-9, 1.0 - 1e-9);
-  const double r = std::sqrt(-2.0 * std::log(1.0 - q));
-  const double z = q > 0.5 ? r - (2.515517 + 0.802853 * r + 0.010328 * r * r) /
-                                     (1.0 + 1.432788 * r + 0.189269 * r * r + 0.001308 * r * r * r)
-                           : 0.0;
+  const double r = std::sqrt(-2.0 * std::log(q > 0.5 ? 1.0 - q : q));
+  const double t = r - (2.515517 + 0.802853 * r + 0.010328 * r * r) /
+                           (1.0 + 1.432788 * r + 0.189269 * r * r + 0.001308 * r * r * r);
+  const double z = q > 0.5 ? t : -t;
   const double k = static_cast<double>(dof);
   const double a = 2.0 / (9.0 * k);
   return k * std::pow(1.0 - a + z * std::sqrt(a), 3.0);
@@ -124,8 +125,20 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
     u.reason = "no IMU-to-marker calibration";
     return u;
   }
+  if (!z.covariance.allFinite())
+    return Error(ErrorCode::kInvalidArgument, "marker covariance is not finite");
   const Quat zq = z.qCA.normalized();
-  const double sigma = deg2rad(z.sigmaDeg > 0.0 ? z.sigmaDeg : options_.markerSigmaDeg);
+  MarkerNoise sigma;
+  sigma.sigmaRad = deg2rad(z.sigmaDeg > 0.0 ? z.sigmaDeg : options_.markerSigmaDeg);
+  if (z.covariance.isZero(0.0)) {
+    sigma.covariance = sigma.sigmaRad * sigma.sigmaRad * Mat3::Identity();
+  } else {
+    const Mat3 c = 0.5 * (z.covariance + z.covariance.transpose());
+    if (!(Eigen::SelfAdjointEigenSolver<Mat3>(c).eigenvalues().minCoeff() > 0.0))
+      return Error(ErrorCode::kInvalidArgument, "marker covariance is not positive definite");
+    const double floor = deg2rad(options_.markerSigmaFloorDeg);
+    sigma.covariance = c + floor * floor * Mat3::Identity();
+  }
   if (!valid_ || consecutiveRejected_ >= options_.reinitAfterRejections) {
     std::string reason;
     if (!doInitialise(zq, sigma, &reason)) {
@@ -155,6 +168,8 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
   u.nis = doNis(zq, sigma);
   lastNis_ = u.nis;
   const auto [cNis, cDof] = doConsistencyNis(zq, sigma);
+  u.consistencyNis = cNis;
+  u.consistencyDof = cDof;
   if (!(u.nis <= options_.gateChi2)) {
     ++rejected_;
     ++consecutiveRejected_;

@@ -8,6 +8,8 @@
 // before the innovation (q and -q are one rotation) and q is normalised after
 // the update. R_C_R is fixed at the first optical fix, as the paper's mapping
 // is: IMU yaw drift after that is not corrected (mekf does).
+// Its R is a scalar, as printed: the observation's isotropic sigma (the
+// per-frame covariance is mekf's and marker-only's).
 // The gate uses y^T S^-1 y; for small errors y lies in the 3-D tangent of the
 // unit sphere, so the 3-dof bound applies.
 
@@ -44,26 +46,26 @@ class PaperFilter final : public FilterBase {
     P_ += options_.paperProcessNoisePerS * dt * Mat4::Identity();
   }
 
-  bool doInitialise(const Quat& z, double sigma, std::string* reason) override {
+  bool doInitialise(const Quat& z, const MarkerNoise& noise, std::string* reason) override {
     if (!qRI_) {
       *reason = "no IMU orientation at the frame time to initialise the mapping";
       return false;
     }
     q_ = z;
     qCR_ = (z * (*qAI_) * qRI_->conjugate()).normalized();
-    P_ = componentVariance(sigma) * Mat4::Identity();
+    P_ = componentVariance(noise.sigmaRad) * Mat4::Identity();
     return true;
   }
 
-  double doNis(const Quat& z, double sigma) const override {
+  double doNis(const Quat& z, const MarkerNoise& noise) const override {
     const Vec4 y = wxyz(alignSign(z, q_)) - wxyz(q_);
-    const Mat4 S = P_ + componentVariance(sigma) * Mat4::Identity();
+    const Mat4 S = P_ + componentVariance(noise.sigmaRad) * Mat4::Identity();
     return y.dot(S.ldlt().solve(y));
   }
 
-  void doUpdate(const Quat& z, double sigma) override {
+  void doUpdate(const Quat& z, const MarkerNoise& noise) override {
     const Vec4 y = wxyz(alignSign(z, q_)) - wxyz(q_);                  // (18)
-    const Mat4 S = P_ + componentVariance(sigma) * Mat4::Identity();    // (19)
+    const Mat4 S = P_ + componentVariance(noise.sigmaRad) * Mat4::Identity();    // (19)
     const Mat4 K = P_ * S.inverse();                                    // (20)
     q_ = fromWxyz(wxyz(q_) + K * y);                                    // (21) + normalise
     P_ = (Mat4::Identity() - K) * P_;                                   // (22)

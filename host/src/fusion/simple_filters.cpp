@@ -28,18 +28,18 @@ class MarkerOnlyFilter final : public FilterBase {
     const double s = deg2rad(options_.markerOnlyRandomWalkDegPerSqrtS);
     P_ += s * s * dt * Mat3::Identity();
   }
-  bool doInitialise(const Quat& z, double sigma, std::string*) override {
+  bool doInitialise(const Quat& z, const MarkerNoise& noise, std::string*) override {
     q_ = z;
-    P_ = sigma * sigma * Mat3::Identity();
+    P_ = noise.covariance;
     return true;
   }
-  double doNis(const Quat& z, double sigma) const override {
+  double doNis(const Quat& z, const MarkerNoise& noise) const override {
     const Vec3 y = logQuat(z * q_.conjugate());
-    return y.dot((P_ + sigma * sigma * Mat3::Identity()).ldlt().solve(y));
+    return y.dot((P_ + noise.covariance).ldlt().solve(y));
   }
-  void doUpdate(const Quat& z, double sigma) override {
+  void doUpdate(const Quat& z, const MarkerNoise& noise) override {
     const Vec3 y = logQuat(z * q_.conjugate());
-    const Mat3 K = P_ * (P_ + sigma * sigma * Mat3::Identity()).inverse();
+    const Mat3 K = P_ * (P_ + noise.covariance).inverse();
     q_ = (expQuat(K * y) * q_).normalized();
     P_ = (Mat3::Identity() - K) * P_;
     P_ = 0.5 * (P_ + P_.transpose());
@@ -70,7 +70,7 @@ class ImuOnlyFilter final : public FilterBase {
     const double s = deg2rad(options_.alignmentRandomWalkDegPerSqrtS);
     var_ += s * s * dt;
   }
-  bool doInitialise(const Quat& z, double sigma, std::string* reason) override {
+  bool doInitialise(const Quat& z, const MarkerNoise& noise, std::string* reason) override {
     if (!qRI_) {
       *reason = "no IMU orientation at the frame time to initialise the alignment";
       return false;
@@ -78,11 +78,11 @@ class ImuOnlyFilter final : public FilterBase {
     q_ = z;
     qCR_ = (z * (*qAI_) * qRI_->conjugate()).normalized();
     const double sAbs = deg2rad(options_.imuAbsoluteSigmaDeg);
-    var_ = sigma * sigma + sAbs * sAbs;
+    var_ = noise.covariance.trace() / 3.0 + sAbs * sAbs;
     return true;
   }
-  double doNis(const Quat&, double) const override { return 0.0; }
-  void doUpdate(const Quat&, double) override {}
+  double doNis(const Quat&, const MarkerNoise&) const override { return 0.0; }
+  void doUpdate(const Quat&, const MarkerNoise&) override {}
   bool ignoresMarker() const override { return true; }
   void fillEstimate(FilterEstimate* e) const override {
     e->qCA = q_;

@@ -62,6 +62,9 @@ struct PipelineOptions {
   // trusted any more and detection runs on the full frame, seconds.
   double roiMaxAgeS = 0.5;
   size_t imuCapacity = 4096;            // Added: IMU samples buffered (41 s at 100 Hz)
+  // Added: corner localisation noise, px 1 sigma per coordinate, propagated
+  // through the pose into the marker covariance the filter uses.
+  double cornerSigmaPx = 0.25;
 };
 
 struct FrameResult {
@@ -81,6 +84,9 @@ struct FrameResult {
   bool gated = false;                   // rejected by a gate (reprojection, ambiguity, innovation)
   std::string gateReason;               // why, when gated
   double innovationNis = 0.0;
+  // Added: the chosen pose's orientation covariance, left perturbation in C,
+  // rad^2 (from the corner noise through the pose Jacobian).
+  Mat3 rotationCovariance = Mat3::Zero();
   double processingMs = 0.0;            // wall time spent in addFrame
   // Added:
   bool roiTried = false;                // an IMU/last-pose prediction was searched first

@@ -2,9 +2,12 @@
 // Orientation fusion of the marker (camera) and the IMU behind one interface
 // (DESIGN §3 "Fusion"), selected by FusionKind:
 //   mekf        (default) multiplicative error-state Kalman filter on SO(3):
-//               6-D error [attitude R_C_A, alignment R_C_R]; IMU increments
-//               drive the prediction, the marker corrects it, and R_C_R (which
-//               drifts with the IMU's yaw) is estimated while the marker is seen.
+//               9-D error [attitude R_C_A, alignment R_C_R, IMU error b];
+//               the IMU mapped through R_C_R and b is the prediction, the marker corrects it
+//               with its per-frame (anisotropic) covariance, R_C_R (which
+//               drifts with the IMU's yaw) is estimated while the marker is
+//               seen, and the IMU's absolute orientation error b is a
+//               correlated state (Gauss-Markov), not white noise.
 //   paper       the published linear quaternion KF (eqs. 16-22) with sign
 //               alignment and normalisation; R_C_R fixed at the first fix.
 //   marker-only the marker alone (random-walk smoother with gating), no IMU.
@@ -39,16 +42,32 @@ struct FusionOptions {
   FusionKind kind = FusionKind::kMekf;
   // Marker orientation noise, 1 sigma per axis, degrees (IPPE at ~0.15 m).
   double markerSigmaDeg = 0.5;
-  // IMU increment noise, random-walk density, deg/sqrt(s): the fused BNO055
-  // quaternion's short-term relative accuracy.
-  double imuIncrementSigmaDegPerSqrtS = 0.1;
+  // Floor added (as isotropic variance) to a per-frame marker covariance,
+  // degrees 1 sigma: what the corner model leaves out and is not correlated
+  // over frames. 0: the pose Jacobian's covariance alone.
+  double markerSigmaFloorDeg = 0.0;
   // Attitude random walk without an IMU (marker-only), deg/sqrt(s).
   double markerOnlyRandomWalkDegPerSqrtS = 20.0;  // reorientation moves at up to ~15 deg/s
   // Drift of the alignment R_C_R (IMU yaw drift, pelvis micro-motion), deg/sqrt(s).
-  double alignmentRandomWalkDegPerSqrtS = 0.05;
-  // Absolute accuracy of the IMU orientation (tilt bias + noise), degrees:
-  // how strongly R_R_I ties R_C_A to R_C_R at an optical update.
+  // A random walk of density q covers a steady drift r over an occlusion of
+  // T seconds at 2 sigma when q >= r sqrt(T) / 2: 0.1 covers 3 deg/min (an
+  // IMUPLUS heading drift well above the BNO055's typical) over 10 s.
+  double alignmentRandomWalkDegPerSqrtS = 0.1;
+  // The IMU's absolute orientation error b (mekf state): R_C_A =
+  // Exp(b) R_C_R R_R_I R_A_I^T, b in C. A first-order Gauss-Markov process:
+  // stationary 1 sigma per axis imuAbsoluteSigmaDeg (tilt error that changes
+  // with the orientation, latency during motion, gyro scale), correlation
+  // time imuErrorCorrelationS, plus growth with the rotation the IMU makes,
+  // imuErrorPerRotationDegPerSqrtDeg (deg per sqrt(deg) turned). Its mean
+  // (heading drift, a constant tilt bias) is the alignment R_C_R's part.
   double imuAbsoluteSigmaDeg = 0.3;
+  double imuErrorCorrelationS = 20.0;
+  // 0.05: a 20 deg reorientation adds 0.22 deg, what a 1 % gyro scale error
+  // (0.2 deg) or 10 ms of latency at 20 deg/s (0.2 deg) leave.
+  double imuErrorPerRotationDegPerSqrtDeg = 0.05;
+  // White noise of one fused IMU sample, deg 1 sigma per axis: the only
+  // uncorrelated part of the IMU's error.
+  double imuWhiteSigmaDeg = 0.05;
   double initialAlignmentSigmaDeg = 2.0;
   // paper: process noise per second on each quaternion component.
   double paperProcessNoisePerS = 1e-4;
@@ -58,13 +77,19 @@ struct FusionOptions {
   // marker (a wrong initialisation must not lock the filter out forever).
   int reinitAfterRejections = 15;
   // Camera/IMU consistency (DESIGN §7): the NIS of the last
-  // consistencyWindow accepted updates (mekf: the stacked 6-dof
-  // marker + IMU-tie innovation, others the 3-dof marker one) summed and
+  // consistencyWindow accepted updates (the 3-dof marker innovation: for
+  // mekf and paper it is the marker against the IMU's prediction) summed and
   // tested against the chi-square quantile of their total dof at
   // consistencyP; or consistencyGatedRun gated updates in a row. Either
   // flags `disagreement` until a full window is consistent again.
+  // The bound: mekf's NIS is chi-square at its nominal scale (its marker and
+  // IMU noise are what they are, tests/host/fusion_consistency_test.cpp), so
+  // the test runs every frame at its nominal false-alarm rate. 1e-6 per
+  // window keeps a 2-hour operation at 30 Hz (~22k independent windows) at
+  // ~2 % chance of one false alarm; a 5 deg/s IMU drift is still flagged
+  // within 0.5 s (fusion_test.cpp).
   int consistencyWindow = 10;
-  double consistencyP = 0.999;
+  double consistencyP = 0.999999;
   int consistencyGatedRun = 5;
 };
 
@@ -72,6 +97,10 @@ struct MarkerObservation {
   TimeNs t = 0;                   // host ns; the filter must be at t
   Quat qCA = Quat::Identity();    // R_C_A measured
   double sigmaDeg = 0.0;          // 1 sigma per axis; <= 0: options.markerSigmaDeg
+  // Covariance of qCA as a left perturbation in C, rad^2 (the planar pose's
+  // Jacobian covariance). All zero: sigmaDeg, isotropic. The paper filter
+  // uses sigmaDeg only (its R is a scalar).
+  Mat3 covariance = Mat3::Zero();
 };
 
 struct FusionUpdate {
@@ -79,6 +108,8 @@ struct FusionUpdate {
   bool initialised = false;       // this observation (re)initialised the filter
   bool gated = false;             // rejected by the innovation gate
   double nis = 0.0;               // normalised innovation squared (3 dof)
+  double consistencyNis = 0.0;    // the NIS the consistency test adds up, and its dof
+  int consistencyDof = 0;
   std::string reason;             // why not accepted
 };
 
@@ -86,8 +117,9 @@ struct FilterEstimate {
   TimeNs t = 0;
   bool valid = false;
   Quat qCA = Quat::Identity();    // R_C_A
-  Quat qCR = Quat::Identity();    // R_C_R
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // attitude, rad^2
+  Quat qCR = Quat::Identity();    // R_C_R (mekf: with the IMU's error b, Exp(b) R_C_R)
+  Vec3 imuErrorC = Vec3::Zero();  // mekf: the IMU's absolute error b (rad, in C)
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // attitude, rad^2, left perturbation in C
   double sigmaDeg = 0.0;          // sqrt of the largest eigenvalue, degrees
   double alignmentSigmaDeg = 0.0;
   double timeSinceOpticalS = -1.0;  // < 0: never
@@ -136,7 +168,8 @@ std::unique_ptr<OrientationFilter> makeOrientationFilter(const FusionOptions& op
 Status validateQuat(const Quat& q, const char* what, double tol = 1e-2);
 double qualityFrom(double sigmaDeg, bool optical);
 // Chi-square quantile for `dof` degrees of freedom at probability p
-// (Wilson-Hilferty; within 1 % for dof >= 3 at p = 0.999).
+// (Wilson-Hilferty; within 1 % for dof >= 3 at p = 0.999, and for the lower
+// tail, p < 0.5, as well).
 double chiSquareQuantile(int dof, double p);
 
 }  // namespace paonav::host
