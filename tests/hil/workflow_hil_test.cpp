@@ -31,7 +31,7 @@ TEST(HilWorkflow, CalibrationRegistrationAndTwentyReorientationsWithinOneDegree)
   ASSERT_TRUE(qAI.ok());
   const double calErr = rad2deg(angleBetween(*qAI, s.scenario().spec().qAI));
   std::ostringstream cf;
-  cf << "calibration residual " << cal.residual_deg() << " deg, leave-one-out " << cal.leave_one_out_deg()
+  cf << "calibration residual " << cal.residual_deg() << " deg, standard error " << cal.standard_error_deg()
      << " deg, " << cal.pairs() << " pairs, recovered R_A_I " << calErr << " deg from truth";
   report("workflow", cf.str());
   EXPECT_GT(cal.pairs(), 3u);

@@ -212,6 +212,50 @@ TEST(HandEye, RejectsNearParallelAxesTooFewPairsAndBadQuaternions) {
   EXPECT_EQ(calibrateHandEye(still.pairs).error().code, ErrorCode::kDegenerate);
 }
 
+// The error shown to the user: over many calibration sets, the jackknife
+// standard error matches the RMS of X's actual error, while the leave-one-out
+// RMS (what used to be shown) is several times smaller than it.
+TEST(HandEye, JackknifeStandardErrorMatchesTheActualErrorAndLeaveOneOutUnderstatesIt) {
+  double err2 = 0.0, se2 = 0.0, loo2 = 0.0;
+  const int sets = 150;
+  for (uint64_t seed = 500; seed < 500 + sets; ++seed) {
+    const Synthetic s = makeSet(seed, 12, 0.3, 30.0, kImuNoisePerAxisDeg);
+    auto r = calibrateHandEye(s.pairs);
+    ASSERT_TRUE(r.ok()) << r.error().describe();
+    ASSERT_GT(r->standardErrorDeg, 0.0);
+    EXPECT_LE(r->standardErrorMaxAxisDeg, r->standardErrorDeg + 1e-12);
+    const double e = rad2deg(angleBetween(r->qAI, s.X));
+    err2 += e * e;
+    se2 += r->standardErrorDeg * r->standardErrorDeg;
+    loo2 += r->leaveOneOutRmsDeg * r->leaveOneOutRmsDeg;
+  }
+  const double err = std::sqrt(err2 / sets), se = std::sqrt(se2 / sets), loo = std::sqrt(loo2 / sets);
+  std::printf("hand-eye, %d sets of 12 poses, 0.3 deg/axis: actual error RMS %.3f deg, jackknife SE RMS %.3f deg, "
+              "leave-one-out RMS %.3f deg (%.1fx smaller than the error)\n",
+              sets, err, se, loo, err / loo);
+  EXPECT_GT(se / err, 0.75);
+  EXPECT_LT(se / err, 1.33);
+  EXPECT_LT(loo, 0.5 * err);
+}
+
+// One axis-spread figure: the collector's progress and the solver's result
+// agree on the same pairs; the solver's conditioning of M is another
+// quantity (about the spread squared).
+TEST(HandEye, CollectorAndSolverReportTheSameAxisSpread) {
+  const Synthetic s = makeSet(41, 8, 0.0);
+  std::vector<Vec3> a, b;
+  motions(s, &a, &b);
+  auto r = calibrateHandEye(s.pairs);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r->axisSpread, axisSpreadOf(b), 1e-9);
+  EXPECT_NEAR(r->axisSpread, axisSpreadOf(a), 1e-9);
+  EXPECT_NEAR(r->conditioning, r->axisSpread * r->axisSpread, 1e-6);
+  EXPECT_LT(r->conditioning, r->axisSpread);
+  // Motions about one axis only: spread 0; about three orthogonal ones equally: 1.
+  EXPECT_NEAR(axisSpreadOf(std::vector<Vec3>{Vec3::UnitX(), 2.0 * Vec3::UnitX()}), 0.0, 1e-12);
+  EXPECT_NEAR(axisSpreadOf(std::vector<Vec3>{Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ()}), 1.0, 1e-12);
+}
+
 // --- pair collector --------------------------------------------------------
 
 CalibrationObservation obs(TimeNs t, const Quat& qCA, const Quat& qRI) {
@@ -288,6 +332,49 @@ TEST(PairCollector, RefusesPoorAmbiguousNoImuAndMovingImuObservations) {
   EXPECT_EQ(c.offer(obs(t + 1, Quat(0.3, 0, 0, 0), Quat::Identity())).error().code, ErrorCode::kInvalidArgument);
   EXPECT_TRUE(c.pairs().empty());
   EXPECT_STREQ(pairDecisionName(PairDecision::kTooClose), "too-close");
+}
+
+// Pose jitter above the fixed stillness limit (a noisy camera): with the
+// limit scaled to the measured jitter, every hold gives its pair; with the
+// fixed limit alone, hardly any.
+TEST(PairCollector, StillnessLimitFollowsTheMeasuredPoseJitter) {
+  const Synthetic s = makeSet(9, 8, 0.0);
+  const double jitterPerAxisDeg = 0.35;
+  for (const bool scaled : {true, false}) {
+    PairCollectorOptions po;
+    if (!scaled) po.jitterFactor = 0.0;
+    PairCollector c(po);
+    std::mt19937 rng(3);
+    TimeNs t = 0;
+    const TimeNs dt = 33 * kNsPerMs;
+    for (size_t j = 0; j < s.pairs.size(); ++j) {
+      const Quat from = j == 0 ? s.pairs[0].qCA : s.pairs[j - 1].qCA;
+      const Quat fromI = j == 0 ? s.pairs[0].qRI : s.pairs[j - 1].qRI;
+      for (int k = 1; k <= 30; ++k) {  // 1 s move
+        const double f = k / 30.0;
+        const Quat q = (slerp(from, s.pairs[j].qCA, f) * expQuat(noiseVec(rng, jitterPerAxisDeg))).normalized();
+        ASSERT_TRUE(c.offer(obs(t += dt, q, slerp(fromI, s.pairs[j].qRI, f))).ok());
+      }
+      for (int k = 0; k < 50; ++k) {  // 1.6 s hold
+        const Quat q = (s.pairs[j].qCA * expQuat(noiseVec(rng, jitterPerAxisDeg))).normalized();
+        ASSERT_TRUE(c.offer(obs(t += dt, q, s.pairs[j].qRI)).ok());
+      }
+    }
+    const CollectorProgress p = c.progress();
+    std::printf("pose jitter %.2f deg/axis, %s limit: measured jitter %.3f deg, limit %.2f deg, %d of %zu pairs\n",
+                jitterPerAxisDeg, scaled ? "scaled" : "fixed", p.markerJitterDeg, p.markerStillLimitDeg, p.pairs,
+                s.pairs.size());
+    if (scaled) {
+      EXPECT_NEAR(p.markerJitterDeg, jitterPerAxisDeg, 0.3 * jitterPerAxisDeg);
+      EXPECT_EQ(p.pairs, static_cast<int>(s.pairs.size()));
+      auto r = calibrateHandEye(c.pairs());
+      ASSERT_TRUE(r.ok()) << r.error().describe();
+      EXPECT_LT(rad2deg(angleBetween(r->qAI, s.X)), 0.5);
+    } else {
+      EXPECT_DOUBLE_EQ(p.markerStillLimitDeg, po.maxMarkerMotionDeg);
+      EXPECT_LE(p.pairs, 2);
+    }
+  }
 }
 
 }  // namespace

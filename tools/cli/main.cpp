@@ -308,8 +308,9 @@ int runCalibrate(const Target& target, const CalibrateOptions& o, bool json) {
       printReply(*s, json);
       if (!json && s->has_calibration()) {
         const auto& c = s->calibration();
-        std::cout << "  residual " << c.residual_deg() << " deg, leave-one-out " << c.leave_one_out_deg() << " deg, "
-                  << c.pairs() << " pairs, " << c.motions() << " motions, axis spread " << c.axis_spread() << "\n"
+        std::cout << "  standard error " << c.standard_error_deg() << " deg (weakest axis "
+                  << c.standard_error_max_axis_deg() << " deg), residual " << c.residual_deg() << " deg, " << c.pairs()
+                  << " pairs, " << c.motions() << " motions, axis spread " << c.axis_spread() << "\n"
                   << "  R_A_I = (w " << c.q_a_i().w() << ", x " << c.q_a_i().x() << ", y " << c.q_a_i().y() << ", z "
                   << c.q_a_i().z() << ")\n";
       }

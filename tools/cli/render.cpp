@@ -66,8 +66,8 @@ std::string statusText(const v1::StatusReply& s, double clockWarnMs) {
   o << "marker:       id " << nav.marker_id() << ", fusion " << nav.fusion() << "\n";
   o << "calibration:  ";
   if (s.calibrated())
-    o << "yes, residual " << s.calibration().residual_deg() << " deg, leave-one-out " << s.calibration().leave_one_out_deg()
-      << " deg, " << s.calibration().pairs() << " pairs\n";
+    o << "yes, standard error " << s.calibration().standard_error_deg() << " deg, residual "
+      << s.calibration().residual_deg() << " deg, " << s.calibration().pairs() << " pairs\n";
   else if (s.calibration_progress().collecting())
     o << "collecting: " << progressLine(s.calibration_progress()) << "\n";
   else

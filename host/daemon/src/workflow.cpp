@@ -127,10 +127,11 @@ v1::CommandReply Workflow::calibrate(const v1::CalibrateCommand& c, bool force) 
       toProto(sol->qAI, res->mutable_q_a_i());
       res->set_residual_deg(sol->residualRmsDeg);
       res->set_leave_one_out_deg(std::max(0.0, sol->leaveOneOutRmsDeg));
+      res->set_standard_error_deg(std::max(0.0, sol->standardErrorDeg));
+      res->set_standard_error_max_axis_deg(std::max(0.0, sol->standardErrorMaxAxisDeg));
       res->set_pairs(static_cast<uint32_t>(sol->pairs));
       res->set_motions(static_cast<uint32_t>(sol->motions));
-      // The same measure as the progress bar (the solver reports its own, of M^T M, in the log).
-      res->set_axis_spread(session_.progress().axisSpread);
+      res->set_axis_spread(sol->axisSpread);  // axisSpreadOf, as the progress bar
       rec.set_created_unix_s(store_.unixNow());
       if (!fromProto(rec.result().q_a_i()).ok())
         return reply(v1::REPLY_CODE_INTERNAL, "the solver gave a rotation that is not a unit quaternion");
@@ -163,8 +164,8 @@ v1::CommandReply Workflow::calibrate(const v1::CalibrateCommand& c, bool force) 
       qAI_ = sol->qAI;
       std::ostringstream msg;
       msg.precision(3);
-      msg << "calibrated marker " << options_.markerId << ": residual " << sol->residualRmsDeg << " deg, leave-one-out "
-          << std::max(0.0, sol->leaveOneOutRmsDeg) << " deg over " << sol->pairs << " pairs" << extra;
+      msg << "calibrated marker " << options_.markerId << ": standard error " << std::max(0.0, sol->standardErrorDeg)
+          << " deg (jackknife), residual " << sol->residualRmsDeg << " deg over " << sol->pairs << " pairs" << extra;
       PAONAV_LOG(kInfo, "calibration") << msg.str();
       auto r = reply(v1::REPLY_CODE_OK, msg.str());
       *r.mutable_calibration() = rec.result();

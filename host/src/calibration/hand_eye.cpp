@@ -61,7 +61,53 @@ Result<Mat3> solve(const std::vector<Motion>& ms, std::span<const HandEyePair> p
   return refineHandEye(kept, X0);
 }
 
+// Leave each pair out, re-solve: the leave-one-out spread and the jackknife
+// standard error. The jackknife treats the pairs as the independent samples
+// (each pair's pose noise is its own); the (n-1)/n factor undoes the overlap
+// of the n solutions, which the plain leave-one-out RMS does not.
+void jackknife(std::span<const HandEyePair> pairs, const HandEyeOptions& options, double minMotion, HandEyeResult* r) {
+  std::vector<Quat> xs;
+  double s2 = 0.0;
+  r->leaveOneOutMaxDeg = 0.0;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    const std::vector<Motion> mk = motionsOf(pairs, minMotion, static_cast<long>(k));
+    if (mk.size() < 3) continue;
+    auto Xk = solve(mk, pairs, options.refine, static_cast<long>(k));
+    if (!Xk.ok()) continue;
+    const Quat qk = alignSign(Quat(*Xk).normalized(), r->qAI);
+    const double e = rad2deg(angleBetween(qk, r->qAI));
+    s2 += e * e;
+    r->leaveOneOutMaxDeg = std::max(r->leaveOneOutMaxDeg, e);
+    xs.push_back(qk);
+  }
+  const size_t n = xs.size();
+  if (n < 3) {
+    r->leaveOneOutMaxDeg = -1.0;
+    return;
+  }
+  r->leaveOneOutRmsDeg = std::sqrt(s2 / static_cast<double>(n));
+  auto mean = averageQuaternions(xs);
+  const Quat xbar = mean.ok() ? mean->mean : r->qAI;
+  Mat3 C = Mat3::Zero();
+  for (const Quat& q : xs) {
+    const Vec3 d = logQuat(q * xbar.conjugate());
+    C += d * d.transpose();
+  }
+  C *= static_cast<double>(n - 1) / static_cast<double>(n);
+  Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+  r->standardErrorDeg = rad2deg(std::sqrt(std::max(0.0, C.trace())));
+  r->standardErrorMaxAxisDeg = rad2deg(std::sqrt(std::max(0.0, es.eigenvalues()(2))));
+}
+
 }  // namespace
+
+double axisSpreadOf(std::span<const Vec3> motions) {
+  Mat3 S = Mat3::Zero();
+  for (const Vec3& v : motions) S += v * v.transpose();
+  Eigen::SelfAdjointEigenSolver<Mat3> es(S);
+  const Vec3 ev = es.eigenvalues();
+  return ev(2) > 0.0 ? std::sqrt(std::max(0.0, ev(0)) / ev(2)) : 0.0;
+}
 
 Mat3 refineHandEye(std::span<const HandEyePair> pairs, const Mat3& X0, Mat3* qCROut, int iterations) {
   // min over X, Y of sum |R_C_A X - Y R_R_I|_F^2: each half-step is a
@@ -126,7 +172,8 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
   r.pairs = static_cast<int>(pairs.size());
   r.motions = static_cast<int>(ms.size());
   r.minEigenvalue = es.eigenvalues()(0);
-  r.axisSpread = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / std::max(es.eigenvalues()(2), 1e-300));
+  r.conditioning = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / std::max(es.eigenvalues()(2), 1e-300));
+  r.axisSpread = axisSpreadOf(av);
   if (r.axisSpread < options.minAxisSpread) {
     // Name the weakest direction in the marker frame (the b's are in A),
     // which is what the user holds.
@@ -164,22 +211,7 @@ Result<HandEyeResult> calibrateHandEye(std::span<const HandEyePair> pairs, const
   }
   r.poseResidualRmsDeg = std::sqrt(p2 / static_cast<double>(pairs.size()));
 
-  if (options.leaveOneOut && pairs.size() >= 4) {
-    double s2 = 0.0;
-    int n = 0;
-    r.leaveOneOutMaxDeg = 0.0;
-    for (size_t k = 0; k < pairs.size(); ++k) {
-      const std::vector<Motion> mk = motionsOf(pairs, minMotion, static_cast<long>(k));
-      if (mk.size() < 3) continue;
-      auto Xk = solve(mk, pairs, options.refine, static_cast<long>(k));
-      if (!Xk.ok()) continue;
-      const double e = rad2deg(angleBetween(Quat(*Xk), r.qAI));
-      s2 += e * e;
-      ++n;
-      r.leaveOneOutMaxDeg = std::max(r.leaveOneOutMaxDeg, e);
-    }
-    r.leaveOneOutRmsDeg = n > 0 ? std::sqrt(s2 / n) : -1.0;
-  }
+  if (options.leaveOneOut && pairs.size() >= 4) jackknife(pairs, options, minMotion, &r);
   return r;
 }
 

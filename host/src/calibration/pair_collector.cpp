@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -30,6 +31,24 @@ void PairCollector::clear() {
   window_.clear();
   pairs_.clear();
   lastT_.reset();
+  steps_.clear();
+  lastPose_.reset();
+}
+
+double PairCollector::jitterDeg() const {
+  if (static_cast<int>(steps_.size()) < std::max(1, options_.jitterMinSamples)) return 0.0;
+  std::vector<double> a;
+  for (const auto& [t, deg] : steps_) a.push_back(deg);
+  const size_t k = (a.size() * 3) / 10;
+  std::nth_element(a.begin(), a.begin() + static_cast<long>(k), a.end());
+  // The difference of two poses with per-axis noise s is Maxwell distributed
+  // with scale s sqrt(2), whose 30th percentile is 1.2 s sqrt(2) = 1.70 s.
+  return a[k] / 1.697;
+}
+
+double PairCollector::markerLimitDeg() const {
+  const double scaled = std::min(options_.jitterFactor * jitterDeg(), options_.maxScaledMarkerMotionDeg);
+  return std::max(options_.maxMarkerMotionDeg, scaled);
 }
 
 Result<PairDecision> PairCollector::offer(const CalibrationObservation& obs) {
@@ -52,6 +71,10 @@ Result<PairDecision> PairCollector::offer(const CalibrationObservation& obs) {
     window_.clear();
     return PairDecision::kAmbiguous;
   }
+  if (lastPose_ && nsToSec(obs.t - lastPose_->first) <= options_.maxGapS)
+    steps_.emplace_back(obs.t, rad2deg(angleBetween(lastPose_->second, obs.qCA)));
+  lastPose_.emplace(obs.t, obs.qCA.normalized());
+  while (!steps_.empty() && nsToSec(obs.t - steps_.front().first) > options_.jitterWindowS) steps_.pop_front();
   if (!window_.empty() && nsToSec(obs.t - window_.back().t) > options_.maxGapS) window_.clear();
   window_.push_back({obs.t, obs.qCA.normalized(), obs.qRI->normalized()});
   while (window_.size() > 2 && nsToSec(obs.t - window_[1].t) >= options_.stillWindowS) window_.pop_front();
@@ -64,7 +87,7 @@ Result<PairDecision> PairCollector::offer(const CalibrationObservation& obs) {
     imuMotion = std::max(imuMotion, rad2deg(angleBetween(e.qRI, window_.back().qRI)));
   }
   if (obs.imuMotionDeg) imuMotion = std::max(imuMotion, *obs.imuMotionDeg);
-  if (markerMotion > 0.5 * options_.maxMarkerMotionDeg) {
+  if (markerMotion > 0.5 * markerLimitDeg()) {
     window_.erase(window_.begin(), window_.end() - 1);
     return PairDecision::kMarkerMoving;
   }
@@ -97,15 +120,18 @@ CollectorProgress PairCollector::progress() const {
   CollectorProgress p;
   p.pairs = static_cast<int>(pairs_.size());
   p.targetPairs = options_.targetPairs;
+  std::vector<Vec3> motions;
   Mat3 B = Mat3::Zero();
   for (size_t i = 0; i < pairs_.size(); ++i)
     for (size_t j = i + 1; j < pairs_.size(); ++j) {
       const Vec3 b = logQuat(pairs_[i].qCA.conjugate() * pairs_[j].qCA);  // in A
+      motions.push_back(b);
       B += b * b.transpose();
     }
   Eigen::SelfAdjointEigenSolver<Mat3> es(B);
-  const Vec3 ev = es.eigenvalues();
-  p.axisSpread = ev(2) > 0 ? std::sqrt(std::max(0.0, ev(0)) / ev(2)) : 0.0;
+  p.axisSpread = axisSpreadOf(motions);
+  p.markerJitterDeg = jitterDeg();
+  p.markerStillLimitDeg = markerLimitDeg();
   p.ready = p.pairs >= std::min(options_.targetPairs, 4) && p.axisSpread >= options_.targetAxisSpread;
   if (p.pairs == 0) {
     p.hint = "hold the marker still in front of the camera";

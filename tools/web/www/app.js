@@ -300,7 +300,7 @@ function renderWorkflow() {
       `axis spread ${fmt(p.axis_spread, 2)}/${fmt(p.axis_spread_wanted, 2)}` + (p.hint ? ` — ${p.hint}` : "");
     $("cal-bar").value = p.pairs_wanted ? Math.min(1, p.pairs / p.pairs_wanted) : 0;
   } else {
-    $("cal-progress").textContent = s ? (s.calibrated ? `calibrated (marker ${s.calibration.marker_id}, residual ${fmt(s.calibration.residual_deg, 2)}°)` : "not collecting") : "—";
+    $("cal-progress").textContent = s ? (s.calibrated ? `calibrated (marker ${s.calibration.marker_id}, standard error ${fmt(s.calibration.standard_error_deg, 2)}°, residual ${fmt(s.calibration.residual_deg, 2)}°)` : "not collecting") : "—";
     $("cal-bar").value = s && s.calibrated ? 1 : 0;
   }
   const connected = state.wsOpen;

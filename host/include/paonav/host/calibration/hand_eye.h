@@ -11,6 +11,9 @@
 // The paper's eq. 15 as printed, (M^T M)^(-1/2) M^T, returns X^T with this M
 // (tests/host/hand_eye_test.cpp proves it on synthetic data).
 //
+// The error shown to the user is the jackknife standard error (a leave-one-
+// out RMS is smaller than the true error by about sqrt(pairs - 1)).
+//
 // Accuracy is set by the size of the calibration motions, not by the
 // solver: a pose error e moves X by about e / |motion| across the motion
 // axis. Measured (tests): 20 poses, marker noise 0.5 deg RMS, IMU 0.05 deg:
@@ -39,10 +42,12 @@ struct HandEyeOptions {
   int minPairs = 4;
   // Motions smaller than this carry no axis information and are skipped, deg.
   double minMotionDeg = 3.0;
-  // Rotation-axis spread: sqrt(lambda_min / lambda_max) of M^T M, i.e. the
-  // ratio of the weakest to the strongest direction of sum a a^T. Below this
-  // the axes are near-parallel and X is not determined about them.
-  double minAxisSpread = 0.05;
+  // Rotation-axis spread (axisSpreadOf: the same figure the pair collector
+  // shows). Below this the axes are near-parallel and X is not determined
+  // about them.
+  double minAxisSpread = 0.2;
+  // Jackknife over the pairs (leave each out, re-solve): the standard error
+  // of X. Needs at least 4 pairs.
   bool leaveOneOut = true;
   bool refine = false;           // joint (X, R_C_R) chordal refinement after Park-Martin
 };
@@ -54,13 +59,31 @@ struct HandEyeResult {
   int pairs = 0;
   int motions = 0;               // (i, j) motions used
   double minEigenvalue = 0.0;    // smallest eigenvalue of M^T M (rad^4, scaled by motions^2)
-  double axisSpread = 0.0;       // sqrt(lambda_min / lambda_max), 0..1
+  double axisSpread = 0.0;       // axisSpreadOf(the IMU motions), 0..1
+  // sigma_min / sigma_max of M = sqrt(lambda_min / lambda_max) of M^T M: how
+  // well the closed form is conditioned. About axisSpread^2 (M^T M ~ (sum a a^T)^2);
+  // not the axis spread.
+  double conditioning = 0.0;
   double residualRmsDeg = 0.0;   // angle between dA X and X dB over the motions
   double residualMaxDeg = 0.0;
   double poseResidualRmsDeg = 0.0;  // angle between R_C_A X and R_C_R R_R_I over the pairs
-  double leaveOneOutRmsDeg = -1.0;  // angle between X without pair k and X, RMS over k
+  // Angle between X without pair k and X, RMS and largest over k. Not an
+  // error estimate: each X without one pair shares all the others, so this
+  // is about sqrt(pairs - 1) times smaller than X's actual error.
+  double leaveOneOutRmsDeg = -1.0;
   double leaveOneOutMaxDeg = -1.0;
+  // The jackknife standard error of X, degrees: sqrt((n-1)/n sum_k |log(X_k
+  // Xbar^T)|^2) over the n leave-one-out solutions X_k (Xbar their mean), the
+  // expected angle of X's error (RMS over the three axes combined), and the
+  // same along the weakest axis alone. < 0: not computed.
+  double standardErrorDeg = -1.0;
+  double standardErrorMaxAxisDeg = -1.0;
 };
+
+// Spread of rotation axes: sqrt(lambda_min / lambda_max) of sum v v^T over
+// the motions' rotation vectors v, 0 (all about one axis) .. 1 (isotropic):
+// the RMS rotation about the weakest axis over that about the strongest.
+double axisSpreadOf(std::span<const Vec3> motions);
 
 // Errors (kInvalidArgument): fewer than minPairs pairs, non-finite or
 // non-unit quaternions. kDegenerate: too few usable motions or axis spread

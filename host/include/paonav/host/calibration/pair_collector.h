@@ -8,6 +8,7 @@
 #include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "paonav/common/clock.h"
@@ -25,6 +26,17 @@ struct PairCollectorOptions {
   int targetPairs = 12;
   double targetAxisSpread = 0.3;      // sqrt(lambda_min / lambda_max) wanted
   double maxGapS = 0.2;               // observations further apart break the window
+  // The marker's stillness limit follows its measured pose jitter: at least
+  // maxMarkerMotionDeg, else jitterFactor x the per-axis frame jitter (a
+  // still window's largest angle to its newest pose stays below half the
+  // limit for noise alone), at most maxScaledMarkerMotionDeg. The jitter is
+  // estimated from the 30th percentile of the frame-to-frame rotation over
+  // the last jitterWindowS (robust to the moves between poses, which take a
+  // minority of the frames there), once jitterMinSamples are in.
+  double jitterFactor = 10.0;
+  double jitterWindowS = 4.0;
+  int jitterMinSamples = 15;
+  double maxScaledMarkerMotionDeg = 4.0;
 };
 
 // One frame's worth: the chosen marker pose and the IMU at the frame's time.
@@ -53,7 +65,9 @@ const char* pairDecisionName(PairDecision d);
 struct CollectorProgress {
   int pairs = 0;
   int targetPairs = 0;
-  double axisSpread = 0.0;    // of the motions between accepted pairs, 0..1
+  double axisSpread = 0.0;    // axisSpreadOf(the motions between accepted pairs), 0..1
+  double markerJitterDeg = 0.0;       // measured per-axis frame jitter of R_C_A, deg (0: not yet)
+  double markerStillLimitDeg = 0.0;   // the stillness limit in force, deg
   bool ready = false;         // enough pairs and spread to calibrate
   std::string hint;           // what the user should do next
 };
@@ -79,6 +93,11 @@ class PairCollector {
   std::deque<Entry> window_;
   std::vector<HandEyePair> pairs_;
   std::optional<TimeNs> lastT_;
+  // Frame-to-frame rotation of usable poses (time, deg) for the jitter.
+  std::deque<std::pair<TimeNs, double>> steps_;
+  std::optional<std::pair<TimeNs, Quat>> lastPose_;
+  double jitterDeg() const;
+  double markerLimitDeg() const;
 };
 
 }  // namespace paonav::host
