@@ -158,6 +158,23 @@ INSTANTIATE_TEST_SUITE_P(Filters, PipelineEndToEndFusion, ::testing::Values(Fusi
 namespace paonav::host {
 namespace {
 
+// The scenario's IMU samples up to just after t (calibrated chip), then the
+// frame rendered at t, through the pipeline.
+Result<FrameResult> feedAndRender(const Scenario& sc, tracker::sim::SceneRenderer& renderer, Pipeline& p, TimeNs t,
+                                  uint64_t k, TimeNs* tImu) {
+  for (; *tImu <= t + 10 * kNsPerMs; *tImu += 10 * kNsPerMs) {
+    const ImuReading r = sc.imuReading(*tImu);
+    ImuMeasurement m;
+    m.t = r.t;
+    m.qRI = r.qRI;
+    m.angularRateI = r.angularRateI;
+    m.calibSys = m.calibGyro = m.calibAccel = 3;
+    (void)p.addImu(m);
+  }
+  const auto rf = renderer.render(t, k);
+  return p.addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+}
+
 // A marker almost facing the camera from further away: plain IPPE (lowest
 // reprojection error) picks the mirrored solution on some frames; the
 // pipeline, with the IMU prediction, must never fuse a flipped pose.
@@ -181,17 +198,7 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
   TimeNs tImu = sc.findPhase("attach")->start - 200 * kNsPerMs;
   uint64_t k = 0;
   for (TimeNs t = sc.findPhase("attach")->start; t < sc.duration(); t += kNsPerSec / 15, ++k) {
-    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
-      const ImuReading r = sc.imuReading(tImu);
-      ImuMeasurement m;
-      m.t = r.t;
-      m.qRI = r.qRI;
-      m.angularRateI = r.angularRateI;
-      m.calibSys = m.calibGyro = m.calibAccel = 3;
-      (void)p->addImu(m);
-    }
-    const auto rf = renderer.render(t, k);
-    auto fr = p->addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+    auto fr = feedAndRender(sc, renderer, *p, t, k, &tImu);
     ASSERT_TRUE(fr.ok());
     if (!fr->poseValid) continue;
     ++frames;
@@ -252,17 +259,7 @@ TEST(PipelineEndToEnd, CalibratesAtPixelNoise8WithTheStillnessLimitScaledToTheJi
   double reproj = 0.0;
   int poses = 0;
   for (TimeNs t = 0; t < end; t += kNsPerSec / 15, ++k) {
-    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
-      const ImuReading r = sc.imuReading(tImu);
-      ImuMeasurement m;
-      m.t = r.t;
-      m.qRI = r.qRI;
-      m.angularRateI = r.angularRateI;
-      m.calibSys = m.calibGyro = m.calibAccel = 3;
-      (void)p->addImu(m);
-    }
-    const auto rf = renderer.render(t, k);
-    auto fr = p->addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+    auto fr = feedAndRender(sc, renderer, *p, t, k, &tImu);
     ASSERT_TRUE(fr.ok());
     if (!fr->poseValid) continue;
     reproj += fr->reprojectionErrorPx;

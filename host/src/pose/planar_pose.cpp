@@ -66,10 +66,11 @@ std::optional<Eigen::Matrix<double, 8, 6>> projectionJacobian(const Pose& T, con
 // IPPE is a closed form from the homography, not the reprojection-error
 // minimum. A few Gauss-Newton steps from the chosen solution reach the
 // minimum of its basin, the estimate whose covariance sigma^2 (J^T J)^-1 is.
-// Kept only when it lowers the error and stays near IPPE's (a near-frontal
-// marker's two minima are close: a step must not cross to the other one).
-Pose refineToMinimum(const Pose& T0, const std::array<Eigen::Vector2d, 4>& corners, double markerSizeM,
-                     const CameraIntrinsics& k) {
+// Kept only when it lowers the error and stays near IPPE's: within 3 deg and
+// nearer to it than to the other solution (a near-frontal marker's two
+// minima are close: a step must not cross to the mirrored one).
+Pose refineToMinimum(const Pose& T0, const std::optional<Quat>& other, const std::array<Eigen::Vector2d, 4>& corners,
+                     double markerSizeM, const CameraIntrinsics& k) {
   const auto obj = markerCorners(markerSizeM);
   Eigen::Matrix<double, 8, 1> z;
   for (size_t i = 0; i < 4; ++i) z.segment<2>(static_cast<Eigen::Index>(2 * i)) = corners[i];
@@ -86,7 +87,9 @@ Pose refineToMinimum(const Pose& T0, const std::array<Eigen::Vector2d, 4>& corne
   }
   const double before = reprojectionErrorPx(T0, corners, markerSizeM, k);
   const double after = reprojectionErrorPx(T, corners, markerSizeM, k);
-  if (!(after <= before) || angleBetween(T.q, T0.q) > deg2rad(3.0)) return T0;
+  const double moved = angleBetween(T.q, T0.q);
+  if (!(after <= before) || moved > deg2rad(3.0)) return T0;
+  if (other && moved > 0.25 * angleBetween(T0.q, *other)) return T0;
   return T;
 }
 
@@ -192,7 +195,9 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
   // The ambiguity test above compares IPPE's own errors; the chosen pose is
   // then refined and both get their covariance.
   PoseSolution& chosen = r.solutions[static_cast<size_t>(r.chosen)];
-  chosen.cameraMarker = refineToMinimum(chosen.cameraMarker, corners, markerSizeM, intrinsics);
+  std::optional<Quat> other;
+  if (r.count == 2) other = r.solutions[static_cast<size_t>(1 - r.chosen)].cameraMarker.q;
+  chosen.cameraMarker = refineToMinimum(chosen.cameraMarker, other, corners, markerSizeM, intrinsics);
   chosen.reprojectionErrorPx = reprojectionErrorPx(chosen.cameraMarker, corners, markerSizeM, intrinsics);
   for (int i = 0; i < r.count; ++i) {
     PoseSolution& s = r.solutions[static_cast<size_t>(i)];
