@@ -7,7 +7,7 @@ add_library(paonav_host STATIC
   src/pipeline.cpp
   src/time/imu_buffer.cpp src/time/clock_offset.cpp
   src/detection/marker_detector.cpp src/detection/edge_refine.cpp
-  src/pose/planar_pose.cpp
+  src/pose/planar_pose.cpp src/pose/corner_noise.cpp
   src/fusion/orientation_filter.cpp src/fusion/mekf_filter.cpp src/fusion/paper_filter.cpp
   src/fusion/simple_filters.cpp src/fusion/alignment_drift.cpp
   src/calibration/hand_eye.cpp src/calibration/pair_collector.cpp

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "paonav/host/detection/marker_detector.h"
+#include "paonav/host/pose/corner_noise.h"
 #include "paonav/host/pose/planar_pose.h"
 
 namespace paonav::host {
@@ -52,7 +53,8 @@ class PipelineImpl final : public Pipeline {
  public:
   PipelineImpl(const PipelineOptions& o, MarkerDetector detector, std::unique_ptr<OrientationFilter> filter)
       : options_(o), detector_(std::move(detector)), filter_(std::move(filter)),
-        imu_(ImuBufferOptions{.capacity = o.imuCapacity}) {}
+        imu_(ImuBufferOptions{.capacity = o.imuCapacity}),
+        cornerNoise_(CornerNoiseOptions{.priorSigmaPx = o.cornerSigmaPx}) {}
 
   Status setCalibration(const Quat& qAI) override {
     PAONAV_TRY(filter_->setCalibration(qAI));
@@ -102,6 +104,7 @@ class PipelineImpl final : public Pipeline {
   std::optional<Pose> lastPose_;       // T_C_A of the last found marker
   TimeNs lastPoseT_ = 0;
   double lastReprojectionErrorPx_ = 0.0, lastIppeRatio_ = 0.0;
+  CornerNoiseEstimate cornerNoise_;
 };
 
 Status PipelineImpl::validateFrame(const FrameInput& f) const {
@@ -183,7 +186,7 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
     PlanarPoseOptions po;
     po.maxReprojectionErrorPx = options_.maxReprojectionErrorPx;
     po.minIppeRatio = options_.minIppeRatio;
-    po.cornerSigmaPx = options_.cornerSigmaPx;
+    po.cornerSigmaPx = cornerNoise_.sigmaPx();
     auto pose = estimatePlanarPose(det->corners, options_.markerSizeM, options_.intrinsics, predictedQCA, po);
     if (pose.ok()) {
       const PoseSolution& best = pose->best();
@@ -200,14 +203,17 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
       lastReprojectionErrorPx_ = r.reprojectionErrorPx;
       lastIppeRatio_ = r.ippeRatio;
 
+      if (!pose->poor) cornerNoise_.add(r.reprojectionErrorPx);
       if (pose->poor) {
         r.gated = true;
         r.gateReason = "reprojection error " + std::to_string(r.reprojectionErrorPx) + " px > " +
                        std::to_string(options_.maxReprojectionErrorPx) + " px";
       } else if (pose->ambiguous && !pose->resolvedByPrediction) {
         r.gated = true;
-        r.gateReason = "ambiguous IPPE pair (error ratio " + std::to_string(r.ippeRatio) + " < " +
-                       std::to_string(options_.minIppeRatio) + ") not resolved by the IMU";
+        r.gateReason = "ambiguous IPPE pair (error ratio " + std::to_string(r.ippeRatio) + ", min " +
+                       std::to_string(options_.minIppeRatio) + "; evidence chi2 " +
+                       std::to_string(pose->ippeEvidenceChi2) + ", min " +
+                       std::to_string(PlanarPoseOptions{}.minIppeEvidenceChi2) + ") not resolved by the IMU";
       } else {
         // The isotropic sigma (the paper filter's scalar R) grows with the
         // corner error; 0.5 px is what a clean 35 mm marker at ~15 cm gives.

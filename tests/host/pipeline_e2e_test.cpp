@@ -238,13 +238,20 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
 namespace paonav::host {
 namespace {
 
-// Issue 15: at pixel noise 8 (gray levels) the pose jitter exceeds the fixed
-// stillness limit and calibration used to abort with 3 pairs. With the limit
-// scaled to the measured jitter the same frames calibrate, and the jackknife
-// standard error shown to the user is of the size of the actual error.
-TEST(PipelineEndToEnd, CalibratesAtPixelNoise8WithTheStillnessLimitScaledToTheJitter) {
+// Calibration through the pipeline at one camera noise and marker distance:
+// what the collector with the stillness limit scaled to the measured jitter
+// and one with the configured limit alone make of the same frames.
+struct NoisyCalibration {
+  CollectorProgress scaled, fixed;
+  size_t scaledPairs = 0;
+  Result<HandEyeResult> handEye = Error(ErrorCode::kInternal, "not run");
+  double errorDeg = 0.0;
+};
+
+NoisyCalibration calibrateAtNoise(double pixelNoise, double distanceM) {
   ScenarioSpec spec = Scenario::builtIn().spec();
-  spec.camera.pixelNoiseSigma = 8.0;
+  spec.camera.pixelNoiseSigma = pixelNoise;
+  spec.motion.calibrationDistanceM = distanceM;
   const Scenario sc = Scenario::fromSpec(spec).value();
   auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720).value();
   PipelineOptions po;
@@ -262,8 +269,8 @@ TEST(PipelineEndToEnd, CalibratesAtPixelNoise8WithTheStillnessLimitScaledToTheJi
   int poses = 0;
   for (TimeNs t = 0; t < end; t += kNsPerSec / 15, ++k) {
     auto fr = feedAndRender(sc, renderer, *p, t, k, &tImu);
-    ASSERT_TRUE(fr.ok());
-    if (!fr->poseValid) continue;
+    EXPECT_TRUE(fr.ok());
+    if (!fr.ok() || !fr->poseValid) continue;
     reproj += fr->reprojectionErrorPx;
     ++poses;
     CalibrationObservation o;
@@ -273,24 +280,52 @@ TEST(PipelineEndToEnd, CalibratesAtPixelNoise8WithTheStillnessLimitScaledToTheJi
     o.ambiguous = fr->ambiguous;
     if (fr->imuAvailable) o.qRI = fr->qRIAtFrame;
     o.imuMotionDeg = p->imuMotionDeg(t, 0.5);
-    ASSERT_TRUE(scaled.offer(o).ok());
-    ASSERT_TRUE(fixed.offer(o).ok());
+    EXPECT_TRUE(scaled.offer(o).ok());
+    EXPECT_TRUE(fixed.offer(o).ok());
   }
-  const CollectorProgress sp = scaled.progress(), fp = fixed.progress();
-  auto he = calibrateHandEye(scaled.pairs());
-  ASSERT_TRUE(he.ok()) << he.error().describe() << " (" << scaled.pairs().size() << " pairs)";
-  const double err = rad2deg(angleBetween(he->qAI, sc.spec().qAI));
-  std::printf("pixel noise 8: %d poses, mean reprojection %.2f px, jitter %.3f deg/axis, still limit %.2f deg: %d "
-              "pairs (fixed %.2f deg limit: %d pairs); X error %.3f deg, standard error %.3f deg (weakest axis %.3f), "
-              "leave-one-out RMS %.3f deg, spread %.2f\n",
-              poses, reproj / std::max(poses, 1), sp.markerJitterDeg, sp.markerStillLimitDeg, sp.pairs,
-              fp.markerStillLimitDeg, fp.pairs, err, he->standardErrorDeg, he->standardErrorMaxAxisDeg,
-              he->leaveOneOutRmsDeg, he->axisSpread);
-  EXPECT_GE(sp.pairs, 8);
-  EXPECT_GT(sp.pairs, fp.pairs);
-  EXPECT_LT(err, 1.0);
-  EXPECT_GT(he->standardErrorDeg, 0.0);
-  EXPECT_LT(err, 3.0 * he->standardErrorDeg) << "the error shown covers the actual one";
+  NoisyCalibration out;
+  out.scaled = scaled.progress();
+  out.fixed = fixed.progress();
+  out.scaledPairs = scaled.pairs().size();
+  out.handEye = calibrateHandEye(scaled.pairs());
+  if (out.handEye.ok()) out.errorDeg = rad2deg(angleBetween(out.handEye->qAI, sc.spec().qAI));
+  std::printf("pixel noise %.0f at %.2f m: %d poses, mean reprojection %.2f px, jitter %.3f deg/axis, still limit %.2f "
+              "deg: %d pairs (fixed %.2f deg limit: %d pairs)",
+              pixelNoise, distanceM, poses, reproj / std::max(poses, 1), out.scaled.markerJitterDeg,
+              out.scaled.markerStillLimitDeg, out.scaled.pairs, out.fixed.markerStillLimitDeg, out.fixed.pairs);
+  if (out.handEye.ok())
+    std::printf("; X error %.3f deg, standard error %.3f deg (weakest axis %.3f), leave-one-out RMS %.3f deg, spread %.2f",
+                out.errorDeg, out.handEye->standardErrorDeg, out.handEye->standardErrorMaxAxisDeg,
+                out.handEye->leaveOneOutRmsDeg, out.handEye->axisSpread);
+  std::printf("\n");
+  return out;
+}
+
+// Issue 15: at pixel noise 8 (gray levels) calibration used to abort with 3
+// pairs. It calibrates, and the jackknife standard error shown to the user
+// is of the size of the actual error.
+TEST(PipelineEndToEnd, CalibratesAtPixelNoise8AndTheStandardErrorCoversTheError) {
+  const NoisyCalibration c = calibrateAtNoise(8.0, Scenario::builtIn().spec().motion.calibrationDistanceM);
+  ASSERT_TRUE(c.handEye.ok()) << c.handEye.error().describe() << " (" << c.scaledPairs << " pairs)";
+  EXPECT_GE(c.scaled.pairs, 8);
+  EXPECT_LT(c.errorDeg, 1.0);
+  EXPECT_GT(c.handEye->standardErrorDeg, 0.0);
+  EXPECT_LT(c.errorDeg, 3.0 * c.handEye->standardErrorDeg) << "the error shown covers the actual one";
+}
+
+// Where the pose jitter exceeds what the configured stillness limit allows
+// (pixel noise 8 with the calibration poses at 40 cm instead of 20: the
+// tilt jitter grows with the distance; 0.14 deg per axis against 0.05), the fixed limit takes the held poses for motion and
+// collects too few pairs to calibrate; the limit scaled to the measured
+// jitter calibrates from the same frames.
+TEST(PipelineEndToEnd, TheStillnessLimitScaledToTheJitterCalibratesWhereTheFixedOneCannot) {
+  const NoisyCalibration c = calibrateAtNoise(8.0, 0.40);
+  EXPECT_GT(c.scaled.markerStillLimitDeg, c.fixed.markerStillLimitDeg) << "the premise: jitter above the fixed limit";
+  EXPECT_LT(c.fixed.pairs, 8) << "the premise: the fixed limit cannot calibrate here";
+  ASSERT_TRUE(c.handEye.ok()) << c.handEye.error().describe() << " (" << c.scaledPairs << " pairs)";
+  EXPECT_GE(c.scaled.pairs, 8);
+  EXPECT_LT(c.errorDeg, 1.0);
+  EXPECT_LT(c.errorDeg, 3.0 * c.handEye->standardErrorDeg) << "the error shown covers the actual one";
 }
 
 }  // namespace

@@ -94,6 +94,48 @@ TEST(PlanarPose, FlagsAmbiguousAndPoorSolutions) {
   EXPECT_FALSE(poor->usable());
 }
 
+// Corners accurate to a tenth of a pixel give a near-frontal pair small
+// residuals whose ratio often clears minIppeRatio by chance. The evidence
+// (the residuals' chi-square difference at the corner noise) calls a pair
+// ambiguous when its residuals differ by noise only, and scales with the
+// corner noise assumed. A tilted marker with the same corners is decided.
+TEST(PlanarPose, ANearFrontalPairIsAmbiguousWhenItsResidualsDifferByNoiseOnly) {
+  const CameraIntrinsics k;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> px(0.0, 0.1);
+  PlanarPoseOptions po;
+  po.cornerSigmaPx = 0.1;
+  PlanarPoseOptions coarse = po;
+  coarse.cornerSigmaPx = 0.2;
+  int ratioClear = 0, flagged = 0, tiltedDecided = 0;
+  const int trials = 400;
+  for (int i = 0; i < trials; ++i) {
+    auto frontal = project(k, testing::facingPose(0.6, 1.0, 40.0), 0.035);
+    auto tilted = project(k, testing::facingPose(0.2, 30.0, 40.0), 0.035);
+    for (auto* c : {&frontal, &tilted})
+      for (auto& p : *c) p += Eigen::Vector2d(px(rng), px(rng));
+    auto f = estimatePlanarPose(frontal, 0.035, k, std::nullopt, po);
+    auto t = estimatePlanarPose(tilted, 0.035, k, std::nullopt, po);
+    ASSERT_TRUE(f.ok() && t.ok());
+    tiltedDecided += !t->ambiguous;
+    if (f->count < 2 || f->ippeRatio < po.minIppeRatio) continue;
+    ++ratioClear;
+    flagged += f->ambiguous;
+    EXPECT_EQ(f->ambiguous, f->ippeEvidenceChi2 < po.minIppeEvidenceChi2);
+    // Twice the corner noise: a quarter of the evidence, unless the residual
+    // itself sets the noise.
+    auto c = estimatePlanarPose(frontal, 0.035, k, std::nullopt, coarse);
+    ASSERT_TRUE(c.ok());
+    if (f->best().cornerSigmaPx == po.cornerSigmaPx && c->best().cornerSigmaPx == coarse.cornerSigmaPx)
+      EXPECT_NEAR(c->ippeEvidenceChi2, f->ippeEvidenceChi2 / 4.0, 1e-9 * f->ippeEvidenceChi2);
+  }
+  std::printf("near-frontal at 0.6 m, 0.1 px: error ratio clear in %d of %d, of those ambiguous by evidence %d; tilted "
+              "decided in %d\n", ratioClear, trials, flagged, tiltedDecided);
+  EXPECT_GT(flagged, 0) << "a clear error ratio alone must not decide";
+  EXPECT_LT(flagged, ratioClear) << "the evidence test must not call every near-frontal pair ambiguous";
+  EXPECT_EQ(tiltedDecided, trials);
+}
+
 TEST(PlanarPose, RejectsNonFiniteInput) {
   const CameraIntrinsics k;
   auto c = project(k, testing::facingPose(0.2, 30.0), 0.035);

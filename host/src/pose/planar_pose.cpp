@@ -38,6 +38,14 @@ std::optional<Eigen::Matrix<double, 8, 1>> projectAll(const Pose& T, const std::
 // configured one with 1 % probability when the configured one is right.
 constexpr double kResidualInflationRatio = 9.21 / 2.0;
 
+// The corner variance a solution with this RMS residual is judged at, px^2:
+// the configured one unless the residual says the corners are worse.
+double cornerVariance(double rmsPx, double configuredSigmaPx) {
+  const double residualVar = 2.0 * rmsPx * rmsPx;
+  const double configuredVar = configuredSigmaPx * configuredSigmaPx;
+  return residualVar > kResidualInflationRatio * configuredVar ? residualVar : configuredVar;
+}
+
 // d(projected corners) / d[left rotation perturbation in C, translation in
 // C] at T, by central differences: the projection (with distortion) is smooth
 // and the steps are far below any pose error that matters.
@@ -181,10 +189,15 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
   if (r.count == 2) {
     const double otherErr = r.solutions[static_cast<size_t>(1 - r.chosen)].reprojectionErrorPx;
     r.ippeRatio = otherErr / std::max(chosenErr, 1e-9);
+    // The evidence at the corner noise the chosen solution's covariance will
+    // assume (the configured one, or its own residual's when that is worse).
+    const double sigma2 = cornerVariance(chosenErr, options.cornerSigmaPx);
+    r.ippeEvidenceChi2 = 8.0 * (otherErr * otherErr - chosenErr * chosenErr) / sigma2;
   } else {
     r.ippeRatio = std::numeric_limits<double>::infinity();
+    r.ippeEvidenceChi2 = std::numeric_limits<double>::infinity();
   }
-  r.ambiguous = r.ippeRatio < options.minIppeRatio;
+  r.ambiguous = r.ippeRatio < options.minIppeRatio || r.ippeEvidenceChi2 < options.minIppeEvidenceChi2;
   if (r.ambiguous && r.hadPrediction) {
     r.resolvedByPrediction =
         r.predictionErrorDeg <= options.maxPredictionErrorDeg &&
@@ -201,9 +214,7 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
   chosen.reprojectionErrorPx = reprojectionErrorPx(chosen.cameraMarker, corners, markerSizeM, intrinsics);
   for (int i = 0; i < r.count; ++i) {
     PoseSolution& s = r.solutions[static_cast<size_t>(i)];
-    const double residualVar = 2.0 * s.reprojectionErrorPx * s.reprojectionErrorPx;
-    const double configuredVar = options.cornerSigmaPx * options.cornerSigmaPx;
-    s.cornerSigmaPx = std::sqrt(residualVar > kResidualInflationRatio * configuredVar ? residualVar : configuredVar);
+    s.cornerSigmaPx = std::sqrt(cornerVariance(s.reprojectionErrorPx, options.cornerSigmaPx));
     if (auto cov = planarPoseCovariance(s.cameraMarker, markerSizeM, intrinsics, s.cornerSigmaPx); cov.ok())
       s.rotationCovariance = cov->topLeftCorner<3, 3>();
   }

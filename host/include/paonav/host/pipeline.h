@@ -63,7 +63,9 @@ struct PipelineOptions {
   double roiMaxAgeS = 0.5;
   size_t imuCapacity = 4096;            // Added: IMU samples buffered (41 s at 100 Hz)
   // Added: corner localisation noise, px 1 sigma per coordinate, propagated
-  // through the pose into the marker covariance the filter uses.
+  // through the pose into the marker covariance the filter uses. The
+  // figure for the first frames: from then on it is measured from the poses'
+  // residuals (pose/corner_noise.h).
   double cornerSigmaPx = 0.25;
 };
 
@@ -76,7 +78,7 @@ struct FrameResult {
   Pose cameraMarker;                    // T_C_A, the chosen IPPE solution
   double reprojectionErrorPx = 0.0;     // RMS of the chosen solution
   double ippeRatio = 0.0;               // rejected / chosen reprojection error
-  bool ambiguous = false;               // ratio below minIppeRatio
+  bool ambiguous = false;               // ratio below minIppeRatio or too little evidence (planar_pose.h)
   bool choseByImu = false;              // the IMU prediction overruled the lower-error solution
   bool imuAvailable = false;            // IMU samples bracket the frame time
   Quat qRIAtFrame = Quat::Identity();   // R_R_I slerped at the frame's capture time

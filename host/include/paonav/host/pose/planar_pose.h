@@ -25,6 +25,13 @@ namespace paonav::host {
 struct PlanarPoseOptions {
   double maxReprojectionErrorPx = 2.0;  // RMS above this: "poor", not for fusion
   double minIppeRatio = 1.5;            // other/chosen error below this: optically ambiguous
+  // ... and so is a pair whose residuals differ by less than this, as a
+  // chi-square at the corner noise: Delta = 8 (RMS_other^2 - RMS_chosen^2) /
+  // sigma^2 is twice the log likelihood ratio of the two solutions. With
+  // corners accurate to a few hundredths of a pixel both residuals are tiny
+  // and their ratio is noise (3x between 0.01 and 0.03 px is Delta 0.1 at
+  // 0.25 px); 9.21 (chi-square(2) 99 %) asks for a likelihood ratio of 100.
+  double minIppeEvidenceChi2 = 9.21;
   // The prediction resolves an ambiguity only if the chosen solution is this
   // much closer to it than the other one (angle ratio) ...
   double minPredictionRatio = 2.0;
@@ -54,7 +61,10 @@ struct PlanarPoseResult {
   bool choseByPrediction = false;  // the prediction overruled the lowest-error one
   bool hadPrediction = false;
   double ippeRatio = 0.0;       // error of the other / error of the chosen (large: clear)
-  bool ambiguous = false;       // ippeRatio < minIppeRatio (optically undecidable)
+  double ippeEvidenceChi2 = 0.0;  // 8 (RMS_other^2 - RMS_chosen^2) / sigma^2 (infinite: one solution)
+  // ippeRatio < minIppeRatio or ippeEvidenceChi2 < minIppeEvidenceChi2
+  // (optically undecidable).
+  bool ambiguous = false;
   bool resolvedByPrediction = false;  // ambiguous, but the prediction clearly picks
   bool poor = false;            // chosen RMS > maxReprojectionErrorPx
   double predictionErrorDeg = -1.0;   // angle chosen vs prediction; < 0 without one
