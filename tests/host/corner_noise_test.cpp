@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
@@ -20,7 +21,7 @@ TEST(CornerNoise, ConvergesFromTheConfiguredFigureToTheNoiseOfTheCorners) {
   const CameraIntrinsics k;
   const auto obj = markerCorners(0.035);
   for (double truth : {0.04, 0.6}) {
-    CornerNoiseEstimate est(CornerNoiseOptions{.priorSigmaPx = 0.25});
+    CornerNoiseEstimate est(CornerNoiseOptions{.priorSigmaPx = 0.25, .systematicPx = 0.0});
     EXPECT_DOUBLE_EQ(est.sigmaPx(), 0.25);
     std::mt19937 rng(3);
     std::normal_distribution<double> px(0.0, truth);
@@ -40,13 +41,17 @@ TEST(CornerNoise, ConvergesFromTheConfiguredFigureToTheNoiseOfTheCorners) {
 }
 
 TEST(CornerNoise, IgnoresNonFiniteResidualsAndKeepsItsFloor) {
-  CornerNoiseEstimate est(CornerNoiseOptions{.priorSigmaPx = 0.2, .priorPoses = 0.0});
+  CornerNoiseEstimate est(CornerNoiseOptions{.priorSigmaPx = 0.2, .priorPoses = 0.0, .systematicPx = 0.0});
   est.add(std::numeric_limits<double>::quiet_NaN());
   est.add(-1.0);
   EXPECT_EQ(est.poses(), 0u);
   EXPECT_DOUBLE_EQ(est.sigmaPx(), 0.2);
   for (int i = 0; i < 10; ++i) est.add(0.0);
   EXPECT_DOUBLE_EQ(est.sigmaPx(), CornerNoiseOptions{}.minSigmaPx);
+  // The part no residual shows is added in quadrature.
+  CornerNoiseEstimate withBias(CornerNoiseOptions{.priorPoses = 0.0, .systematicPx = 0.07});
+  for (int i = 0; i < 10; ++i) withBias.add(0.03 / std::sqrt(2.0));
+  EXPECT_NEAR(withBias.sigmaPx(), std::hypot(0.03, 0.07), 1e-12);
 }
 
 }  // namespace

@@ -27,7 +27,12 @@ double CornerNoiseEstimate::sigmaPx() const {
   const double n = static_cast<double>(recent_.size());
   const double n0 = std::max(options_.priorPoses - n, 0.0);
   if (n0 + n <= 0.0) return std::max(options_.priorSigmaPx, options_.minSigmaPx);
-  const double var = (n0 * options_.priorSigmaPx * options_.priorSigmaPx + std::max(sum_, 0.0)) / (n0 + n);
+  const double random = (n0 * options_.priorSigmaPx * options_.priorSigmaPx + std::max(sum_, 0.0)) / (n0 + n);
+  const double sys = options_.systematicPx;
+  // Until the residuals speak, the configured figure is the whole noise.
+  const double var = n0 > 0.0 ? (n0 * options_.priorSigmaPx * options_.priorSigmaPx + std::max(sum_, 0.0) +
+                                 n * sys * sys) / (n0 + n)
+                              : random + sys * sys;
   return std::max(std::sqrt(var), options_.minSigmaPx);
 }
 
