@@ -6,16 +6,18 @@
 // fragment turns slowly) moves the estimated alignment instead and the NIS
 // stays small. The alignment is what betrays it: the camera is rigid to the
 // pelvis and the IMU's reference drifts only with its yaw, so R_C_R may move
-// between two accepted updates only as much as the model's random walk
-// (alignmentRandomWalkDegPerSqrtS) and the two estimates' own uncertainty
-// allow. This compares the newest alignment with those of the last
+// between two accepted updates only as much as the check's random walk
+// (consistencyDriftRandomWalkDegPerSqrtS, not the filter's own, which is
+// sized for tracking through occlusions) and the two estimates' own
+// uncertainty (with the IMU's latency while it turns) allow. This compares the newest alignment with those of the last
 // windowS seconds and flags a change beyond the chi-square bound.
 //
 // Detection limit: a steady drift r is flagged within the window when
 // r * W > sqrt(chi2(3, p) * (q^2 W + 2 s^2)), q the random walk density and
-// s the alignment's sigma. With the defaults (q 0.05 deg/sqrt(s), W 20 s,
-// p 0.999: chi2 16.27, s ~0.1 deg) that is r > ~0.05 deg/s (3 deg/min);
-// a real IMUPLUS heading drift is 0.5-1 deg/min (the simulator's 0.5).
+// s the alignment's sigma. With the defaults (q 0.05 deg/sqrt(s), W 10 s,
+// p 0.999: chi2 16.27, s ~0.1 deg) that is r > ~0.086 deg/s (5 deg/min)
+// on a still IMU; a real IMUPLUS heading drift is 0.5-1 deg/min (the
+// simulator's 0.5).
 
 #include <deque>
 

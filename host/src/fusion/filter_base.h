@@ -24,8 +24,8 @@ class FilterBase : public OrientationFilter {
  public:
   explicit FilterBase(const FusionOptions& options)
       : options_(options),
-        drift_(options.alignmentRandomWalkDegPerSqrtS, options.consistencyDriftWindowS,
-               chiSquareQuantile(3, options.consistencyP)) {}
+        drift_(options.consistencyDriftRandomWalkDegPerSqrtS, options.consistencyDriftWindowS,
+               chiSquareQuantile(3, options.consistencyDriftP)) {}
 
   FusionKind kind() const override { return options_.kind; }
   bool needsImu() const override { return true; }
@@ -74,6 +74,10 @@ class FilterBase : public OrientationFilter {
   bool disagreement_ = false;
   uint64_t reinits_ = 0;
   AlignmentDriftCheck drift_;
+  // R_R_I over the last kImuTurnWindowS (and the sample just before): how
+  // much the IMU turned, for the drift check.
+  static constexpr double kImuTurnWindowS = 0.2;
+  std::deque<std::pair<TimeNs, Quat>> recentQRI_;
   bool drifting_ = false;
 };
 

@@ -83,7 +83,16 @@ void FilterBase::checkAlignmentDrift() {
   FilterEstimate e;
   fillEstimate(&e);
   if (e.alignmentSigmaDeg <= 0.0) return;  // this filter does not estimate R_C_R
-  drifting_ = drift_.add(t_, e.qCR, deg2rad(e.alignmentSigmaDeg));
+  // While the IMU turns, its latency moves the estimated alignment by up to
+  // rate x latency for the length of the move and back: that much is
+  // allowed on top of the estimate's own uncertainty.
+  double rateRadS = 0.0;
+  if (recentQRI_.size() >= 2) {
+    const double span = nsToSec(recentQRI_.back().first - recentQRI_.front().first);
+    if (span > 0.0) rateRadS = angleBetween(recentQRI_.front().second, recentQRI_.back().second) / span;
+  }
+  const double sigma = deg2rad(e.alignmentSigmaDeg), lag = rateRadS * options_.consistencyDriftLatencyS;
+  drifting_ = drift_.add(t_, e.qCR, std::sqrt(sigma * sigma + lag * lag));
 }
 
 Status FilterBase::setCalibration(const Quat& qAI) {
@@ -119,6 +128,12 @@ Status FilterBase::propagate(TimeNs t, const std::optional<Quat>& qRI) {
   const std::optional<Quat> q = qRI ? std::optional<Quat>(qRI->normalized()) : std::nullopt;
   prevQRI_ = qRI_;
   qRI_ = q;
+  if (q) {
+    recentQRI_.emplace_back(t, *q);
+    while (recentQRI_.size() > 2 && nsToSec(t - recentQRI_[1].first) >= kImuTurnWindowS) recentQRI_.pop_front();
+  } else {
+    recentQRI_.clear();
+  }
   t_ = t;
   haveTime_ = true;
   if (valid_) doPropagate(dt, q);

@@ -92,13 +92,24 @@ struct FusionOptions {
   double consistencyP = 0.999999;
   int consistencyGatedRun = 5;
   // The slow half of the check (alignment_drift.h), for filters that
-  // estimate R_C_R: the alignment moving beyond its random walk and its
-  // uncertainty (chi-square at consistencyP) against any of its estimates of
-  // the last consistencyDriftWindowS seconds flags `disagreement` too
-  // (0: off). 10 s flags a steady drift of more than ~0.09 deg/s (derivation
-  // in alignment_drift.h) and not the 3 deg/min heading drift a consistent
-  // run may have.
+  // estimate R_C_R: the alignment moving beyond what a consistent system
+  // lets it move and its uncertainty (chi-square at consistencyDriftP)
+  // against any of its estimates of the last consistencyDriftWindowS seconds
+  // flags `disagreement` too (0: off). What it lets it move is its own
+  // figure, not the filter's alignmentRandomWalkDegPerSqrtS: the filter's
+  // random walk is sized to cover a drift at 2 sigma over a whole occlusion
+  // (a tracking figure), the check's to pass the 3 deg/min heading drift a
+  // consistent run may have over its window and nothing faster (a trust
+  // figure; DESIGN section 7). 10 s at 0.05 deg/sqrt(s) and p 0.999 flags a
+  // steady drift of more than ~0.09 deg/s (derivation in alignment_drift.h).
   double consistencyDriftWindowS = 10.0;
+  double consistencyDriftRandomWalkDegPerSqrtS = 0.05;
+  double consistencyDriftP = 0.999;
+  // While the IMU turns at a rate w its latency moves the estimated
+  // alignment by up to w x this for the move's length (and back); the check
+  // allows it as part of that alignment's uncertainty. 0.02 s: twice the
+  // BNO055 fusion latency the scenario assumes (ImuModel::latencyMs).
+  double consistencyDriftLatencyS = 0.02;
 };
 
 struct MarkerObservation {
