@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "paonav/host/detection/marker_detector.h"
+#include "paonav/host/pose/corner_noise.h"
 #include "paonav/host/pose/planar_pose.h"
 
 namespace paonav::host {
@@ -31,12 +32,18 @@ Status validateOptions(const PipelineOptions& o) {
   if (o.imuCapacity < 16) return Error(ErrorCode::kInvalidArgument, "imuCapacity must be >= 16 samples");
   const FusionOptions& f = o.fusionTuning;
   for (const auto& [v, name] : {std::pair{f.markerSigmaDeg, "fusionTuning.markerSigmaDeg"},
-                                std::pair{f.imuIncrementSigmaDegPerSqrtS, "fusionTuning.imuIncrementSigmaDegPerSqrtS"},
                                 std::pair{f.markerOnlyRandomWalkDegPerSqrtS, "fusionTuning.markerOnlyRandomWalkDegPerSqrtS"},
                                 std::pair{f.alignmentRandomWalkDegPerSqrtS, "fusionTuning.alignmentRandomWalkDegPerSqrtS"},
                                 std::pair{f.imuAbsoluteSigmaDeg, "fusionTuning.imuAbsoluteSigmaDeg"},
-                                std::pair{f.paperProcessNoisePerS, "fusionTuning.paperProcessNoisePerS"}})
+                                std::pair{f.paperProcessNoisePerS, "fusionTuning.paperProcessNoisePerS"},
+                                std::pair{f.imuWhiteSigmaDeg, "fusionTuning.imuWhiteSigmaDeg"},
+                                std::pair{o.cornerSigmaPx, "cornerSigmaPx"}})
     if (!(v > 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be > 0");
+  for (const auto& [v, name] : {std::pair{f.markerSigmaFloorDeg, "fusionTuning.markerSigmaFloorDeg"},
+                                std::pair{f.imuErrorCorrelationS, "fusionTuning.imuErrorCorrelationS"},
+                                std::pair{f.imuErrorPerRotationDegPerSqrtDeg,
+                                          "fusionTuning.imuErrorPerRotationDegPerSqrtDeg"}})
+    if (!(v >= 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be >= 0");
   if (f.reinitAfterRejections < 1)
     return Error(ErrorCode::kInvalidArgument, "fusionTuning.reinitAfterRejections must be >= 1");
   return okStatus();
@@ -46,7 +53,8 @@ class PipelineImpl final : public Pipeline {
  public:
   PipelineImpl(const PipelineOptions& o, MarkerDetector detector, std::unique_ptr<OrientationFilter> filter)
       : options_(o), detector_(std::move(detector)), filter_(std::move(filter)),
-        imu_(ImuBufferOptions{.capacity = o.imuCapacity}) {}
+        imu_(ImuBufferOptions{.capacity = o.imuCapacity}),
+        cornerNoise_(CornerNoiseOptions{.priorSigmaPx = o.cornerSigmaPx}) {}
 
   Status setCalibration(const Quat& qAI) override {
     PAONAV_TRY(filter_->setCalibration(qAI));
@@ -96,6 +104,7 @@ class PipelineImpl final : public Pipeline {
   std::optional<Pose> lastPose_;       // T_C_A of the last found marker
   TimeNs lastPoseT_ = 0;
   double lastReprojectionErrorPx_ = 0.0, lastIppeRatio_ = 0.0;
+  CornerNoiseEstimate cornerNoise_;
 };
 
 Status PipelineImpl::validateFrame(const FrameInput& f) const {
@@ -177,6 +186,7 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
     PlanarPoseOptions po;
     po.maxReprojectionErrorPx = options_.maxReprojectionErrorPx;
     po.minIppeRatio = options_.minIppeRatio;
+    po.cornerSigmaPx = cornerNoise_.sigmaPx();
     auto pose = estimatePlanarPose(det->corners, options_.markerSizeM, options_.intrinsics, predictedQCA, po);
     if (pose.ok()) {
       const PoseSolution& best = pose->best();
@@ -187,24 +197,30 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
       r.ambiguous = pose->ambiguous;
       r.choseByImu = pose->choseByPrediction;
       r.predictionErrorDeg = pose->predictionErrorDeg;
+      r.rotationCovariance = best.rotationCovariance;
       lastPose_ = best.cameraMarker;
       lastPoseT_ = frame.t;
       lastReprojectionErrorPx_ = r.reprojectionErrorPx;
       lastIppeRatio_ = r.ippeRatio;
 
+      if (!pose->poor) cornerNoise_.add(r.reprojectionErrorPx);
       if (pose->poor) {
         r.gated = true;
         r.gateReason = "reprojection error " + std::to_string(r.reprojectionErrorPx) + " px > " +
                        std::to_string(options_.maxReprojectionErrorPx) + " px";
       } else if (pose->ambiguous && !pose->resolvedByPrediction) {
         r.gated = true;
-        r.gateReason = "ambiguous IPPE pair (error ratio " + std::to_string(r.ippeRatio) + " < " +
-                       std::to_string(options_.minIppeRatio) + ") not resolved by the IMU";
+        r.gateReason = "ambiguous IPPE pair (error ratio " + std::to_string(r.ippeRatio) + ", min " +
+                       std::to_string(options_.minIppeRatio) + "; evidence chi2 " +
+                       std::to_string(pose->ippeEvidenceChi2) + ", min " +
+                       std::to_string(PlanarPoseOptions{}.minIppeEvidenceChi2) + ") not resolved by the IMU";
       } else {
-        // Noise grows with the corner error; 0.5 px is what a clean 35 mm
-        // marker at ~15 cm gives.
+        // The isotropic sigma (the paper filter's scalar R) grows with the
+        // corner error; 0.5 px is what a clean 35 mm marker at ~15 cm gives.
+        // mekf and marker-only use the pose Jacobian's covariance.
         MarkerObservation z{frame.t, best.cameraMarker.q,
-                            options_.fusionTuning.markerSigmaDeg * std::max(1.0, r.reprojectionErrorPx / 0.5)};
+                            options_.fusionTuning.markerSigmaDeg * std::max(1.0, r.reprojectionErrorPx / 0.5),
+                            best.rotationCovariance};
         auto u = filter_->update(z);
         if (u.ok()) {
           r.fused = u->accepted;

@@ -158,6 +158,23 @@ INSTANTIATE_TEST_SUITE_P(Filters, PipelineEndToEndFusion, ::testing::Values(Fusi
 namespace paonav::host {
 namespace {
 
+// The scenario's IMU samples up to just after t (calibrated chip), then the
+// frame rendered at t, through the pipeline.
+Result<FrameResult> feedAndRender(const Scenario& sc, tracker::sim::SceneRenderer& renderer, Pipeline& p, TimeNs t,
+                                  uint64_t k, TimeNs* tImu) {
+  for (; *tImu <= t + 10 * kNsPerMs; *tImu += 10 * kNsPerMs) {
+    const ImuReading r = sc.imuReading(*tImu);
+    ImuMeasurement m;
+    m.t = r.t;
+    m.qRI = r.qRI;
+    m.angularRateI = r.angularRateI;
+    m.calibSys = m.calibGyro = m.calibAccel = 3;
+    (void)p.addImu(m);
+  }
+  const auto rf = renderer.render(t, k);
+  return p.addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+}
+
 // A marker almost facing the camera from further away: plain IPPE (lowest
 // reprojection error) picks the mirrored solution on some frames; the
 // pipeline, with the IMU prediction, must never fuse a flipped pose. The
@@ -183,29 +200,23 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
   TimeNs tImu = sc.findPhase("attach")->start - 200 * kNsPerMs;
   uint64_t k = 0;
   for (TimeNs t = sc.findPhase("attach")->start; t < sc.duration(); t += kNsPerSec / 15, ++k) {
-    for (; tImu <= t + 10 * kNsPerMs; tImu += 10 * kNsPerMs) {
-      const ImuReading r = sc.imuReading(tImu);
-      ImuMeasurement m;
-      m.t = r.t;
-      m.qRI = r.qRI;
-      m.angularRateI = r.angularRateI;
-      m.calibSys = m.calibGyro = m.calibAccel = 3;
-      (void)p->addImu(m);
-    }
-    const auto rf = renderer.render(t, k);
-    auto fr = p->addFrame({t, {rf.image.data, rf.image.cols, rf.image.rows, static_cast<int>(rf.image.step)}});
+    auto fr = feedAndRender(sc, renderer, *p, t, k, &tImu);
     ASSERT_TRUE(fr.ok());
     if (!fr->poseValid) continue;
     ++frames;
     const Quat truth = sc.truth(t).cameraMarker.q;
     auto plain = estimatePlanarPose(fr->corners, po.markerSizeM, po.intrinsics, std::nullopt);
     ASSERT_TRUE(plain.ok());
+    // A flip: the pose is nearer the mirrored solution (the one further from
+    // the truth) than the right one. (The chosen pose is refined, so it need
+    // not equal either IPPE solution exactly.)
     const auto wrongChoice = [&](const PlanarPoseResult& r, const Quat& chosen) {
       if (r.count < 2) return false;
       const double d0 = angleBetween(r.solutions[0].cameraMarker.q, truth);
       const double d1 = angleBetween(r.solutions[1].cameraMarker.q, truth);
-      const double dc = angleBetween(chosen, truth);
-      return dc > std::min(d0, d1) + 1e-9;
+      const Quat& right = (d0 <= d1 ? r.solutions[0] : r.solutions[1]).cameraMarker.q;
+      const Quat& mirrored = (d0 <= d1 ? r.solutions[1] : r.solutions[0]).cameraMarker.q;
+      return angleBetween(chosen, mirrored) < angleBetween(chosen, right);
     };
     plainFlips += wrongChoice(*plain, plain->best().cameraMarker.q);
     overruled += fr->choseByImu;
@@ -219,6 +230,102 @@ TEST(PipelineEndToEnd, NearFrontalMarkerFlipsPlainIppeButNeverTheFusedPose) {
   EXPECT_GT(plainFlips, 0) << "the scenario must flip plain IPPE";
   EXPECT_EQ(fusedFlips, 0);
   EXPECT_GT(fused, frames / 2);
+}
+
+}  // namespace
+}  // namespace paonav::host
+
+namespace paonav::host {
+namespace {
+
+// Calibration through the pipeline at one camera noise and marker distance:
+// what the collector with the stillness limit scaled to the measured jitter
+// and one with the configured limit alone make of the same frames.
+struct NoisyCalibration {
+  CollectorProgress scaled, fixed;
+  size_t scaledPairs = 0;
+  Result<HandEyeResult> handEye = Error(ErrorCode::kInternal, "not run");
+  double errorDeg = 0.0;
+};
+
+NoisyCalibration calibrateAtNoise(double pixelNoise, double distanceM) {
+  ScenarioSpec spec = Scenario::builtIn().spec();
+  spec.camera.pixelNoiseSigma = pixelNoise;
+  spec.motion.calibrationDistanceM = distanceM;
+  const Scenario sc = Scenario::fromSpec(spec).value();
+  auto renderer = tracker::sim::SceneRenderer::create(sc, 1280, 720).value();
+  PipelineOptions po;
+  po.intrinsics = renderer.intrinsics();
+  po.markerSizeM = sc.spec().marker.sizeM;
+  auto p = Pipeline::create(po).value();
+  PairCollector scaled;
+  PairCollectorOptions fixedOptions;
+  fixedOptions.jitterFactor = 0.0;  // the limit as configured, whatever the jitter
+  PairCollector fixed(fixedOptions);
+  const TimeNs end = sc.findPhase("transfer-registration")->start;
+  TimeNs tImu = 0;
+  uint64_t k = 0;
+  double reproj = 0.0;
+  int poses = 0;
+  for (TimeNs t = 0; t < end; t += kNsPerSec / 15, ++k) {
+    auto fr = feedAndRender(sc, renderer, *p, t, k, &tImu);
+    EXPECT_TRUE(fr.ok());
+    if (!fr.ok() || !fr->poseValid) continue;
+    reproj += fr->reprojectionErrorPx;
+    ++poses;
+    CalibrationObservation o;
+    o.t = t;
+    o.qCA = fr->cameraMarker.q;
+    o.reprojectionErrorPx = fr->reprojectionErrorPx;
+    o.ambiguous = fr->ambiguous;
+    if (fr->imuAvailable) o.qRI = fr->qRIAtFrame;
+    o.imuMotionDeg = p->imuMotionDeg(t, 0.5);
+    EXPECT_TRUE(scaled.offer(o).ok());
+    EXPECT_TRUE(fixed.offer(o).ok());
+  }
+  NoisyCalibration out;
+  out.scaled = scaled.progress();
+  out.fixed = fixed.progress();
+  out.scaledPairs = scaled.pairs().size();
+  out.handEye = calibrateHandEye(scaled.pairs());
+  if (out.handEye.ok()) out.errorDeg = rad2deg(angleBetween(out.handEye->qAI, sc.spec().qAI));
+  std::printf("pixel noise %.0f at %.2f m: %d poses, mean reprojection %.2f px, jitter %.3f deg/axis, still limit %.2f "
+              "deg: %d pairs (fixed %.2f deg limit: %d pairs)",
+              pixelNoise, distanceM, poses, reproj / std::max(poses, 1), out.scaled.markerJitterDeg,
+              out.scaled.markerStillLimitDeg, out.scaled.pairs, out.fixed.markerStillLimitDeg, out.fixed.pairs);
+  if (out.handEye.ok())
+    std::printf("; X error %.3f deg, standard error %.3f deg (weakest axis %.3f), leave-one-out RMS %.3f deg, spread %.2f",
+                out.errorDeg, out.handEye->standardErrorDeg, out.handEye->standardErrorMaxAxisDeg,
+                out.handEye->leaveOneOutRmsDeg, out.handEye->axisSpread);
+  std::printf("\n");
+  return out;
+}
+
+// Issue 15: at pixel noise 8 (gray levels) calibration used to abort with 3
+// pairs. It calibrates, and the jackknife standard error shown to the user
+// is of the size of the actual error.
+TEST(PipelineEndToEnd, CalibratesAtPixelNoise8AndTheStandardErrorCoversTheError) {
+  const NoisyCalibration c = calibrateAtNoise(8.0, Scenario::builtIn().spec().motion.calibrationDistanceM);
+  ASSERT_TRUE(c.handEye.ok()) << c.handEye.error().describe() << " (" << c.scaledPairs << " pairs)";
+  EXPECT_GE(c.scaled.pairs, 8);
+  EXPECT_LT(c.errorDeg, 1.0);
+  EXPECT_GT(c.handEye->standardErrorDeg, 0.0);
+  EXPECT_LT(c.errorDeg, 3.0 * c.handEye->standardErrorDeg) << "the error shown covers the actual one";
+}
+
+// Where the pose jitter exceeds what the configured stillness limit allows
+// (pixel noise 8 with the calibration poses at 40 cm instead of 20: the
+// tilt jitter grows with the distance; 0.14 deg per axis against 0.05), the fixed limit takes the held poses for motion and
+// collects too few pairs to calibrate; the limit scaled to the measured
+// jitter calibrates from the same frames.
+TEST(PipelineEndToEnd, TheStillnessLimitScaledToTheJitterCalibratesWhereTheFixedOneCannot) {
+  const NoisyCalibration c = calibrateAtNoise(8.0, 0.40);
+  EXPECT_GT(c.scaled.markerStillLimitDeg, c.fixed.markerStillLimitDeg) << "the premise: jitter above the fixed limit";
+  EXPECT_LT(c.fixed.pairs, 8) << "the premise: the fixed limit cannot calibrate here";
+  ASSERT_TRUE(c.handEye.ok()) << c.handEye.error().describe() << " (" << c.scaledPairs << " pairs)";
+  EXPECT_GE(c.scaled.pairs, 8);
+  EXPECT_LT(c.errorDeg, 1.0);
+  EXPECT_LT(c.errorDeg, 3.0 * c.handEye->standardErrorDeg) << "the error shown covers the actual one";
 }
 
 }  // namespace

@@ -45,12 +45,13 @@ double qualityFrom(double sigmaDeg, bool optical) {
 
 double chiSquareQuantile(int dof, double p) {
   if (dof <= 0) return 0.0;
-  // Upper-tail normal quantile, Abramowitz & Stegun 26.2.23 (|error| < 5e-4).
+  // Normal quantile, Abramowitz & Stegun 26.2.23 (|error| < 5e-4) on the
+  // smaller tail, mirrored for p < 0.5 (the lower bound of a NEES test).
   const double q = std::clamp(p, 1e-9, 1.0 - 1e-9);
-  const double r = std::sqrt(-2.0 * std::log(1.0 - q));
-  const double z = q > 0.5 ? r - (2.515517 + 0.802853 * r + 0.010328 * r * r) /
-                                     (1.0 + 1.432788 * r + 0.189269 * r * r + 0.001308 * r * r * r)
-                           : 0.0;
+  const double r = std::sqrt(-2.0 * std::log(q > 0.5 ? 1.0 - q : q));
+  const double t = r - (2.515517 + 0.802853 * r + 0.010328 * r * r) /
+                           (1.0 + 1.432788 * r + 0.189269 * r * r + 0.001308 * r * r * r);
+  const double z = q > 0.5 ? t : -t;
   const double k = static_cast<double>(dof);
   const double a = 2.0 / (9.0 * k);
   return k * std::pow(1.0 - a + z * std::sqrt(a), 3.0);
@@ -82,7 +83,16 @@ void FilterBase::checkAlignmentDrift() {
   FilterEstimate e;
   fillEstimate(&e);
   if (e.alignmentSigmaDeg <= 0.0) return;  // this filter does not estimate R_C_R
-  drifting_ = drift_.add(t_, e.qCR, deg2rad(e.alignmentSigmaDeg));
+  // While the IMU turns, its latency moves the estimated alignment by up to
+  // rate x latency for the length of the move and back: that much is
+  // allowed on top of the estimate's own uncertainty.
+  double rateRadS = 0.0;
+  if (recentQRI_.size() >= 2) {
+    const double span = nsToSec(recentQRI_.back().first - recentQRI_.front().first);
+    if (span > 0.0) rateRadS = angleBetween(recentQRI_.front().second, recentQRI_.back().second) / span;
+  }
+  const double sigma = deg2rad(e.alignmentSigmaDeg), lag = rateRadS * options_.consistencyDriftLatencyS;
+  drifting_ = drift_.add(t_, e.qCR, std::sqrt(sigma * sigma + lag * lag));
 }
 
 Status FilterBase::setCalibration(const Quat& qAI) {
@@ -118,6 +128,12 @@ Status FilterBase::propagate(TimeNs t, const std::optional<Quat>& qRI) {
   const std::optional<Quat> q = qRI ? std::optional<Quat>(qRI->normalized()) : std::nullopt;
   prevQRI_ = qRI_;
   qRI_ = q;
+  if (q) {
+    recentQRI_.emplace_back(t, *q);
+    while (recentQRI_.size() > 2 && nsToSec(t - recentQRI_[1].first) >= kImuTurnWindowS) recentQRI_.pop_front();
+  } else {
+    recentQRI_.clear();
+  }
   t_ = t;
   haveTime_ = true;
   if (valid_) doPropagate(dt, q);
@@ -137,8 +153,20 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
     u.reason = "no IMU-to-marker calibration";
     return u;
   }
+  if (!z.covariance.allFinite())
+    return Error(ErrorCode::kInvalidArgument, "marker covariance is not finite");
   const Quat zq = z.qCA.normalized();
-  const double sigma = deg2rad(z.sigmaDeg > 0.0 ? z.sigmaDeg : options_.markerSigmaDeg);
+  MarkerNoise sigma;
+  sigma.sigmaRad = deg2rad(z.sigmaDeg > 0.0 ? z.sigmaDeg : options_.markerSigmaDeg);
+  if (z.covariance.isZero(0.0)) {
+    sigma.covariance = sigma.sigmaRad * sigma.sigmaRad * Mat3::Identity();
+  } else {
+    const Mat3 c = 0.5 * (z.covariance + z.covariance.transpose());
+    if (!(Eigen::SelfAdjointEigenSolver<Mat3>(c).eigenvalues().minCoeff() > 0.0))
+      return Error(ErrorCode::kInvalidArgument, "marker covariance is not positive definite");
+    const double floor = deg2rad(options_.markerSigmaFloorDeg);
+    sigma.covariance = c + floor * floor * Mat3::Identity();
+  }
   if (!valid_ || consecutiveRejected_ >= options_.reinitAfterRejections) {
     std::string reason;
     if (!doInitialise(zq, sigma, &reason)) {
@@ -175,6 +203,8 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
   u.nis = doNis(zq, sigma);
   lastNis_ = u.nis;
   const auto [cNis, cDof] = doConsistencyNis(zq, sigma);
+  u.consistencyNis = cNis;
+  u.consistencyDof = cDof;
   if (!(u.nis <= options_.gateChi2)) {
     ++rejected_;
     ++consecutiveRejected_;

@@ -4,6 +4,13 @@
 // is consistent with, and their reprojection errors. Near-frontal views make
 // the two errors almost equal and noise picks the wrong one ("pose flip");
 // the IMU-predicted orientation decides instead whenever it is available.
+//
+// Each solution carries its covariance: the corner pixel noise propagated
+// through the pose, sigma^2 (J^T J)^-1 with J the Jacobian of the four
+// projected corners with respect to [rotation, translation] at the solution.
+// It is strongly anisotropic: a planar marker's rotation about axes in its
+// plane (tilt) is far less certain than about its normal, and the tilt error
+// is correlated with the lateral translation.
 
 #include <array>
 #include <optional>
@@ -18,16 +25,33 @@ namespace paonav::host {
 struct PlanarPoseOptions {
   double maxReprojectionErrorPx = 2.0;  // RMS above this: "poor", not for fusion
   double minIppeRatio = 1.5;            // other/chosen error below this: optically ambiguous
+  // ... and so is a pair whose residuals differ by less than this, as a
+  // chi-square at the corner noise: Delta = 8 (RMS_other^2 - RMS_chosen^2) /
+  // sigma^2 is twice the log likelihood ratio of the two solutions. With
+  // corners accurate to a few hundredths of a pixel both residuals are tiny
+  // and their ratio is noise (3x between 0.01 and 0.03 px is Delta 0.1 at
+  // 0.25 px); 9.21 (chi-square(2) 99 %) asks for a likelihood ratio of 100.
+  double minIppeEvidenceChi2 = 9.21;
   // The prediction resolves an ambiguity only if the chosen solution is this
   // much closer to it than the other one (angle ratio) ...
   double minPredictionRatio = 2.0;
   // ... and the chosen solution is within this of the prediction, degrees.
   double maxPredictionErrorDeg = 15.0;
+  // Corner localisation noise, px, 1 sigma per image coordinate: what the
+  // sub-pixel refinement achieves on this camera. When the solution's own
+  // residual says the corners are worse (2 RMS^2 above the chi-square(2)
+  // 99 % quantile of sigma^2, i.e. 2 RMS^2 > 4.6 sigma^2: the residual of 8
+  // coordinates after fitting 6 parameters), the residual's estimate is used.
+  double cornerSigmaPx = 0.25;
 };
 
 struct PoseSolution {
   Pose cameraMarker;            // T_C_A (metres)
   double reprojectionErrorPx = 0.0;  // RMS over the 4 corners, px
+  // Covariance of R_C_A as a left perturbation in C (R_C_A = Exp(d) R^_C_A),
+  // rad^2, at the corner noise used (cornerSigmaPx or the residual's).
+  Mat3 rotationCovariance = Mat3::Zero();
+  double cornerSigmaPx = 0.0;        // the corner noise the covariance assumes
 };
 
 struct PlanarPoseResult {
@@ -37,7 +61,10 @@ struct PlanarPoseResult {
   bool choseByPrediction = false;  // the prediction overruled the lowest-error one
   bool hadPrediction = false;
   double ippeRatio = 0.0;       // error of the other / error of the chosen (large: clear)
-  bool ambiguous = false;       // ippeRatio < minIppeRatio (optically undecidable)
+  double ippeEvidenceChi2 = 0.0;  // 8 (RMS_other^2 - RMS_chosen^2) / sigma^2 (infinite: one solution)
+  // ippeRatio < minIppeRatio or ippeEvidenceChi2 < minIppeEvidenceChi2
+  // (optically undecidable).
+  bool ambiguous = false;
   bool resolvedByPrediction = false;  // ambiguous, but the prediction clearly picks
   bool poor = false;            // chosen RMS > maxReprojectionErrorPx
   double predictionErrorDeg = -1.0;   // angle chosen vs prediction; < 0 without one
@@ -57,6 +84,13 @@ Result<PlanarPoseResult> estimatePlanarPose(const std::array<Eigen::Vector2d, 4>
                                             const CameraIntrinsics& intrinsics,
                                             const std::optional<Quat>& predictedQCA,
                                             const PlanarPoseOptions& options = {});
+
+// Covariance of the pose [left rotation perturbation in C (rad), translation
+// in C (m)] for independent corner noise of sigmaPx per coordinate, from the
+// projection's Jacobian at T_C_A (the full distortion model). Errors:
+// kDegenerate when a corner is behind the camera or J^T J is singular.
+Result<Eigen::Matrix<double, 6, 6>> planarPoseCovariance(const Pose& cameraMarker, double markerSizeM,
+                                                         const CameraIntrinsics& intrinsics, double sigmaPx);
 
 // RMS reprojection error of the marker at T_C_A against the corners, px.
 double reprojectionErrorPx(const Pose& cameraMarker, const std::array<Eigen::Vector2d, 4>& corners,
