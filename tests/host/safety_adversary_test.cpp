@@ -237,7 +237,7 @@ TEST(SafetyDriftTest, AFiveDegreeStepOfTheImuReferenceDuringAnOcclusionIsFlagged
   printEvent("IMU reference steps 5 deg while occluded", o);
   // While the marker is hidden nothing can see the step: the IMU-only
   // estimate is 5 deg wrong (the workflow's max_imu_only_s bounds how long).
-  EXPECT_GT(o.maxLiveErrBeforeS, 4.0);
+  EXPECT_GT(o.maxLiveErrBeforeDeg, 4.0);
   EXPECT_GE(o.flaggedAfterS, 0.0);
   EXPECT_LT(o.flaggedAfterS, 0.5) << "not live within 0.5 s of the marker's return";
   ASSERT_GE(o.liveAgainAfterS, 0.0);

@@ -264,7 +264,7 @@ inline void printSummary(const char* what, const Summary& s) {
 // occlusion, a marker re-glued at a wrong angle after t0.
 
 struct EventOutcome {
-  double maxLiveErrBeforeS = 0.0;  // largest error shown live before `detectable`
+  double maxLiveErrBeforeDeg = 0.0;  // largest error shown live before `detectable`
   double flaggedAfterS = -1.0;     // first not-live (disagreement) after `detectable`, s
   double liveAgainAfterS = -1.0;   // first live again after that, s after `detectable`
   double errLiveAgainDeg = 0.0;    // error when shown live again
@@ -283,7 +283,7 @@ inline EventOutcome measureEvent(const std::vector<Sample>& run, TimeNs event, T
     if (live && err > 2.0) o.liveWrongS += dt;
     if (s.t < event) continue;
     if (s.t < detectable) {
-      if (live) o.maxLiveErrBeforeS = std::max(o.maxLiveErrBeforeS, err);
+      if (live) o.maxLiveErrBeforeDeg = std::max(o.maxLiveErrBeforeDeg, err);
       continue;
     }
     const double since = nsToSec(s.t - detectable);
@@ -301,7 +301,7 @@ inline EventOutcome measureEvent(const std::vector<Sample>& run, TimeNs event, T
 inline void printEvent(const char* what, const EventOutcome& o) {
   std::printf("%-46s live before it can be seen: max err %.2f deg; not live after %.2f s, live again after %.2f s "
               "at %.2f deg; max live err after %.2f deg (after the flag %.2f deg); live and >2 deg wrong %.2f s\n",
-              what, o.maxLiveErrBeforeS, o.flaggedAfterS, o.liveAgainAfterS, o.errLiveAgainDeg, o.maxLiveErrAfterDeg,
+              what, o.maxLiveErrBeforeDeg, o.flaggedAfterS, o.liveAgainAfterS, o.errLiveAgainDeg, o.maxLiveErrAfterDeg,
               o.maxLiveErrAfterFlagDeg, o.liveWrongS);
 }
 
