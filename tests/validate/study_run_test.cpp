@@ -78,6 +78,12 @@ seed = 11
     if (m.mode != "mekf") continue;
     EXPECT_LT(std::abs(m.measured.inclinationDeg - m.truth.inclinationDeg), 1.0) << m.reorientation;
     EXPECT_LT(std::abs(m.measured.anteversionDeg - m.truth.anteversionDeg), 1.0) << m.reorientation;
+    // The filter's own error and claimed sigma, for the study's NEES bound:
+    // an R_C_A error of a fraction of a degree, never exactly zero (the
+    // pixel noise is on), and a positive sigma.
+    EXPECT_GT(m.filterErrorDeg, 0.0) << m.reorientation;
+    EXPECT_LT(m.filterErrorDeg, 1.0) << m.reorientation;
+    EXPECT_GT(m.filterSigmaDeg, 0.0) << m.reorientation;
   }
 }
 

@@ -96,15 +96,16 @@ Status writeMeasurementsCsv(const std::vector<CaseResult>& cases, const std::fil
   std::ostringstream os;
   os << "case,reorientation,mode,valid,optical,truth_inclination_deg,truth_anteversion_deg,"
         "reference_inclination_deg,reference_anteversion_deg,measured_inclination_deg,"
-        "measured_anteversion_deg,error_inclination_deg,error_anteversion_deg\n";
+        "measured_anteversion_deg,error_inclination_deg,error_anteversion_deg,filter_error_deg,filter_sigma_deg\n";
   char buf[512];
   for (const CaseResult& c : cases)
     for (const Measurement& m : c.measurements) {
-      std::snprintf(buf, sizeof buf, "%s,%d,%s,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", m.caseName.c_str(),
+      std::snprintf(buf, sizeof buf, "%s,%d,%s,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", m.caseName.c_str(),
                     m.reorientation, m.mode.c_str(), m.valid ? 1 : 0, m.optical ? 1 : 0, m.truth.inclinationDeg,
                     m.truth.anteversionDeg, m.reference.inclinationDeg, m.reference.anteversionDeg,
                     m.measured.inclinationDeg, m.measured.anteversionDeg,
-                    m.valid ? m.errorInclinationDeg() : 0.0, m.valid ? m.errorAnteversionDeg() : 0.0);
+                    m.valid ? m.errorInclinationDeg() : 0.0, m.valid ? m.errorAnteversionDeg() : 0.0, m.valid ? m.filterErrorDeg : 0.0,
+                    m.valid ? m.filterSigmaDeg : 0.0);
       os << buf;
     }
   return writeFileAtomic(path, os.str());

@@ -292,6 +292,8 @@ Result<CaseResult> runCase(const Study& study, size_t caseIndex, const RunOption
         const host::NavEstimate est = run.spec.readAtFrame && run.atLastFrame ? *run.atLastFrame
                                                                               : run.pipeline->estimate(tm + kHostOffset);
         m.optical = est.optical;
+        m.filterErrorDeg = rad2deg(angleBetween(est.qCA, scenario.truth(tm).cameraMarker.q));
+        m.filterSigmaDeg = est.sigmaDeg;
         // Without an IMU nothing carries the estimate through an occlusion:
         // a marker-only system has no current value to show, so none is counted.
         m.valid = est.valid && (run.usesImu || est.optical);

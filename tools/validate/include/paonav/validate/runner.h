@@ -36,6 +36,11 @@ struct Measurement {
   AnglePair measured;        // paonav's output
   bool valid = false;        // the mode had an estimate
   bool optical = false;      // the marker was being seen at the measurement
+  // The estimate's R_C_A against the true one, and the 1 sigma the filter
+  // claims for it (its covariance's largest axis): (error / sigma)^2 is a
+  // lower bound of the attitude NEES at the measurement.
+  double filterErrorDeg = 0.0;
+  double filterSigmaDeg = 0.0;
   double errorInclinationDeg() const { return measured.inclinationDeg - reference.inclinationDeg; }
   double errorAnteversionDeg() const { return measured.anteversionDeg - reference.anteversionDeg; }
 };
