@@ -27,10 +27,13 @@ struct PlanarPoseOptions {
   double minIppeRatio = 1.5;            // other/chosen error below this: optically ambiguous
   // ... and so is a pair whose residuals differ by less than this, as a
   // chi-square at the corner noise: Delta = 8 (RMS_other^2 - RMS_chosen^2) /
-  // sigma^2 is twice the log likelihood ratio of the two solutions. With
-  // corners accurate to a few hundredths of a pixel both residuals are tiny
-  // and their ratio is noise (3x between 0.01 and 0.03 px is Delta 0.1 at
-  // 0.25 px); 9.21 (chi-square(2) 99 %) asks for a likelihood ratio of 100.
+  // sigma^2 = 2 (SSR_other - SSR_chosen) / sigma^2 (RMS per corner, sigma per
+  // coordinate) is four times the log likelihood ratio of the two solutions.
+  // With corners accurate to a few hundredths of a pixel both residuals are
+  // tiny and their ratio is noise (3x between 0.01 and 0.03 px is Delta 0.1
+  // at 0.25 px); 9.21 asks for a likelihood ratio of exp(9.21 / 4) = 10, and
+  // near-frontal pairs it calls decided still pick the wrong solution in 2-25 %
+  // (deploy/SECURITY.md, the fusion's known faults).
   double minIppeEvidenceChi2 = 9.21;
   // The prediction resolves an ambiguity only if the chosen solution is this
   // much closer to it than the other one (angle ratio) ...
