@@ -46,6 +46,14 @@ Status validateOptions(const PipelineOptions& o) {
     if (!(v >= 0.0) || !std::isfinite(v)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be >= 0");
   if (f.reinitAfterRejections < 1)
     return Error(ErrorCode::kInvalidArgument, "fusionTuning.reinitAfterRejections must be >= 1");
+  if (f.initAgreeingFixes < 1 || f.initAgreeingFixes > 100)
+    return Error(ErrorCode::kInvalidArgument, "fusionTuning.initAgreeingFixes must be in [1, 100]");
+  for (const auto& [v, name] : {std::pair{f.consistencyP, "fusionTuning.consistencyP"},
+                                std::pair{f.consistencyDriftP, "fusionTuning.consistencyDriftP"}})
+    if (!(v > 0.0 && v < 1.0)) return Error(ErrorCode::kInvalidArgument, std::string(name) + " must be in (0, 1)");
+  // The hysteresis clears below the bound that flags, never above it.
+  if (!(f.consistencyDriftClearP > 0.0 && f.consistencyDriftClearP <= f.consistencyDriftP))
+    return Error(ErrorCode::kInvalidArgument, "fusionTuning.consistencyDriftClearP must be in (0, consistencyDriftP]");
   return okStatus();
 }
 
@@ -156,8 +164,11 @@ Result<FrameResult> PipelineImpl::addFrame(const FrameInput& frame) {
   lastFrameT_ = frame.t;
   if (filter_->time() <= frame.t) (void)filter_->propagate(frame.t, qRI);
   const FilterEstimate predicted = filter_->estimate();
+  // A filter that is about to re-initialise has lost its claim on the
+  // marker: its prediction must not pick the new fixes' IPPE solutions.
   std::optional<Quat> predictedQCA;
-  if (predicted.valid) predictedQCA = predicted.qCA;
+  if (predicted.valid && predicted.gatedRun < options_.fusionTuning.reinitAfterRejections)
+    predictedQCA = predicted.qCA;
 
   std::optional<MarkerCornersPx> predictedCorners;
   if (lastPose_ && nsToSec(frame.t - lastPoseT_) <= options_.roiMaxAgeS) {

@@ -6,7 +6,11 @@
 // mode only after max_imu_only_s.
 //
 // Both probes sweep the rate of the fault and print, per rate, whether and
-// when it was flagged and the largest unflagged error.
+// when it was flagged and the largest unflagged error. The rates include
+// the drift check's detection limit (~0.086 deg/s, alignment_drift.h):
+// below it the drift stays under 2 deg over a 20 s occlusion, just above it
+// the check's statistic hovers at its bound and only the hysteresis keeps
+// the flag up when the marker is lost.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -116,7 +120,7 @@ TEST_P(AdversaryFusionRate, AFrozenCameraIsFlaggedBeforeTheEstimateIsTwoDegreesW
                                     << " s after the freeze)";
 }
 
-INSTANTIATE_TEST_SUITE_P(Rates, AdversaryFusionRate, ::testing::Values(0.05, 0.1, 0.2, 0.5, 1.0, 2.0));
+INSTANTIATE_TEST_SUITE_P(Rates, AdversaryFusionRate, ::testing::Values(0.05, 0.08, 0.09, 0.1, 0.12, 0.15, 0.2, 0.5, 1.0, 2.0));
 
 }  // namespace
 }  // namespace paonav::host

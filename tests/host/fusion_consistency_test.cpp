@@ -132,7 +132,9 @@ class MekfConsistency : public ::testing::TestWithParam<McCase> {};
 
 TEST_P(MekfConsistency, AverageNeesAndNisStayWithinTheir95PercentBoundsAndMekfBeatsTheMarkerAlone) {
   const McCase& c = GetParam();
-  const FusionOptions o;
+  // The NEES from the first frame on: the filter starts from it.
+  FusionOptions o;
+  o.initAgreeingFixes = 1;
   std::vector<StepStats> steps;
   for (int r = 0; r < kRuns; ++r) {
     runOnce(c, o, 1000 + static_cast<uint64_t>(r), &steps);

@@ -136,11 +136,94 @@ std::unique_ptr<OrientationFilter> initialised(FusionKind kind, Quat* zOut) {
   EXPECT_TRUE(f->setCalibration(Quat::Identity()).ok());
   const Quat qRI = expQuat(Vec3(0.1, 0.2, 0.3));
   const Quat z = expQuat(Vec3(3.0, 0.1, 0.0));
-  EXPECT_TRUE(f->propagate(kNsPerSec, qRI).ok());
-  auto u = f->update({kNsPerSec, z, 0.5});
+  // The filter starts from o.initAgreeingFixes agreeing fixes in a row, the
+  // last at 1 s; marker-only has no IMU to take the rotation between fixes
+  // out and starts from the first.
+  const int k = kind == FusionKind::kMarkerOnly ? 1 : o.initAgreeingFixes;
+  TimeNs t = kNsPerSec - (k - 1) * 33 * kNsPerMs;
+  for (int i = 1; i < k; ++i, t += 33 * kNsPerMs) {
+    EXPECT_TRUE(f->propagate(t, qRI).ok());
+    auto u = f->update({t, z, 0.5});
+    EXPECT_TRUE(u.ok() && !u->accepted && !f->estimate().valid) << fusionKindName(kind);
+  }
+  EXPECT_TRUE(f->propagate(t, qRI).ok());
+  auto u = f->update({t, z, 0.5});
   EXPECT_TRUE(u.ok() && u->accepted && u->initialised);
   *zOut = z;
   return f;
+}
+
+// A grazing view's mirrored IPPE twin, picked by noise in some frames, must
+// not start the filter: it starts only from initAgreeingFixes fixes in a row
+// whose alignments agree, and then on the true pose.
+TEST(Fusion, StartsOnlyFromFixesInARowThatAgree) {
+  const Quat qRI = expQuat(Vec3(0.1, 0.2, 0.3));
+  const Quat truth = expQuat(Vec3(0.4, deg2rad(70.0), 0.0));
+  const Quat mirror = (expQuat(Vec3(0.0, deg2rad(-140.0), 0.0)) * truth).normalized();
+  for (FusionKind k : {FusionKind::kMekf, FusionKind::kPaper, FusionKind::kImuOnly}) {
+    FusionOptions o;
+    o.kind = k;
+    ASSERT_GT(o.initAgreeingFixes, 2);
+    auto f = makeOrientationFilter(o);
+    ASSERT_TRUE(f->setCalibration(Quat::Identity()).ok());
+    TimeNs t = kNsPerSec;
+    std::string reason;
+    for (int i = 0; i < 4 * o.initAgreeingFixes; ++i, t += 17 * kNsPerMs) {
+      ASSERT_TRUE(f->propagate(t, qRI).ok());
+      auto u = f->update({t, i % 3 == 0 ? mirror : truth, 0.5});
+      ASSERT_TRUE(u.ok());
+      EXPECT_FALSE(u->accepted) << fusionKindName(k) << " fix " << i;
+      reason = u->reason;
+    }
+    EXPECT_FALSE(f->estimate().valid) << fusionKindName(k);
+    EXPECT_NE(reason.find("agreeing marker fixes"), std::string::npos) << reason;
+    ASSERT_TRUE(f->propagate(t, qRI).ok());
+    ASSERT_TRUE(f->update({t, mirror, 0.5}).ok());
+    t += 17 * kNsPerMs;
+    // The same fix with the IMU turned between them agrees: R_C_R is the same.
+    bool started = false;
+    for (int i = 0; i < o.initAgreeingFixes && !started; ++i, t += 17 * kNsPerMs) {
+      const Quat turn = expQuat(Vec3(0.0, 0.0, deg2rad(2.0 * i)));
+      ASSERT_TRUE(f->propagate(t, (turn * qRI).normalized()).ok());
+      auto u = f->update({t, (truth * qRI.conjugate() * turn * qRI).normalized(), 0.5});
+      ASSERT_TRUE(u.ok());
+      started = u->initialised;
+      EXPECT_EQ(started, i == o.initAgreeingFixes - 1) << fusionKindName(k) << " fix " << i;
+    }
+    EXPECT_TRUE(f->estimate().valid);
+  }
+  // Fixes are "in a row" only without a gap longer than the optical timeout
+  // (the frames between were occluded, poor or unresolved, and not fused).
+  {
+    FusionOptions o;
+    auto f = makeOrientationFilter(o);
+    ASSERT_TRUE(f->setCalibration(Quat::Identity()).ok());
+    TimeNs t = kNsPerSec;
+    for (int i = 0; i < o.initAgreeingFixes; ++i) {
+      if (i == o.initAgreeingFixes - 1) t += secToNs(o.opticalTimeoutS) + kNsPerMs;
+      ASSERT_TRUE(f->propagate(t, qRI).ok());
+      auto u = f->update({t, truth, 0.5});
+      ASSERT_TRUE(u.ok());
+      EXPECT_FALSE(u->accepted) << "fix " << i;
+      t += 33 * kNsPerMs;
+    }
+    EXPECT_FALSE(f->estimate().valid) << "started across a gap";
+    for (int i = 1; i < o.initAgreeingFixes; ++i, t += 33 * kNsPerMs) {
+      ASSERT_TRUE(f->propagate(t, qRI).ok());
+      ASSERT_TRUE(f->update({t, truth, 0.5}).ok());
+    }
+    EXPECT_TRUE(f->estimate().valid) << "the fix after the gap and the ones after it are a row";
+  }
+  // initAgreeingFixes = 1 (the paper's filter as printed) starts from the first.
+  FusionOptions o;
+  o.kind = FusionKind::kPaper;
+  o.initAgreeingFixes = 1;
+  auto f = makeOrientationFilter(o);
+  ASSERT_TRUE(f->setCalibration(Quat::Identity()).ok());
+  ASSERT_TRUE(f->propagate(kNsPerSec, qRI).ok());
+  auto u = f->update({kNsPerSec, mirror, 0.5});
+  ASSERT_TRUE(u.ok());
+  EXPECT_TRUE(u->initialised);
 }
 
 TEST(Fusion, GatesAnInnovationOutlierAndKeepsTheState) {

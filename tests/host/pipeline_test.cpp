@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <vector>
@@ -72,14 +73,15 @@ TEST(Pipeline, FullFrameFirstThenRoiAndFusionOnceCalibrated) {
 
   ASSERT_TRUE(rig.p->setCalibration(rig.qAI).ok());
   TimeNs t = 40 * kNsPerMs;
-  for (int i = 0; i < 10; ++i) {
+  const int start = FusionOptions{}.initAgreeingFixes;  // agreeing fixes the filter starts from
+  for (int i = 0; i < start + 5; ++i) {
     t += 33 * kNsPerMs;
     rig.imuUntil(t + 10 * kNsPerMs);
     auto r = rig.p->addFrame(rig.input(t));
     ASSERT_TRUE(r.ok());
     EXPECT_TRUE(r->found);
     EXPECT_EQ(r->mode, DetectionMode::kRoi) << "frame " << i;
-    EXPECT_TRUE(r->fused) << r->gateReason;
+    EXPECT_EQ(r->fused, i >= start - 1) << "frame " << i << ": " << r->gateReason;
   }
   const NavEstimate e = rig.p->estimate(t);
   EXPECT_TRUE(e.valid);
@@ -100,7 +102,8 @@ TEST(Pipeline, AnImuEpochRestartReanchorsTheAlignmentFromTheNextOpticalFix) {
   Rig rig;
   ASSERT_TRUE(rig.p->setCalibration(rig.qAI).ok());
   TimeNs t = 40 * kNsPerMs;
-  for (int i = 0; i < 5; ++i, t += 33 * kNsPerMs) {
+  const int start = FusionOptions{}.initAgreeingFixes;  // agreeing fixes the filter starts from
+  for (int i = 0; i < start + 2; ++i, t += 33 * kNsPerMs) {
     rig.imuUntil(t + 10 * kNsPerMs);
     ASSERT_TRUE(rig.p->addFrame(rig.input(t)).ok());
   }
@@ -111,7 +114,7 @@ TEST(Pipeline, AnImuEpochRestartReanchorsTheAlignmentFromTheNextOpticalFix) {
   EXPECT_FALSE(rig.p->imuAt(t).has_value()) << "old-epoch samples are forgotten";
   const Quat oldCR = rig.qCR;
   rig.qCR = (rig.qCR * expQuat(Vec3(0, 0, deg2rad(70.0)))).normalized();
-  for (int i = 0; i < 3; ++i, t += 33 * kNsPerMs) {
+  for (int i = 0; i < start + 2; ++i, t += 33 * kNsPerMs) {
     rig.imuUntil(t + 10 * kNsPerMs);
     ASSERT_TRUE(rig.p->addFrame(rig.input(t)).ok());
   }
@@ -208,6 +211,19 @@ TEST(Pipeline, RejectsBadOptions) {
   o = {};
   o.fusionTuning.markerSigmaDeg = 0.0;
   EXPECT_NE(Pipeline::create(o).error().message.find("markerSigmaDeg"), std::string::npos);
+  o = {};
+  o.fusionTuning.initAgreeingFixes = 0;
+  EXPECT_NE(Pipeline::create(o).error().message.find("initAgreeingFixes"), std::string::npos);
+  o = {};
+  o.fusionTuning.consistencyDriftP = 1.0;
+  EXPECT_NE(Pipeline::create(o).error().message.find("consistencyDriftP"), std::string::npos);
+  // A clear bound above the one that flags would make the hysteresis clear
+  // a flag it just raised; NaN would make it vanish.
+  for (const double clearP : {0.9999, 0.0, std::nan("")}) {
+    o = {};
+    o.fusionTuning.consistencyDriftClearP = clearP;
+    EXPECT_NE(Pipeline::create(o).error().message.find("consistencyDriftClearP"), std::string::npos) << clearP;
+  }
   o = {};
   o.markerId = 99;
   EXPECT_FALSE(Pipeline::create(o).ok());

@@ -110,6 +110,7 @@ TEST(ErrorModel, PaperModesHaveNoGateAndNoReinit) {
     EXPECT_EQ(o.kind, host::FusionKind::kPaper) << mode;
     EXPECT_TRUE(std::isinf(o.gateChi2)) << mode;
     EXPECT_EQ(o.reinitAfterRejections, std::numeric_limits<int>::max()) << mode;
+    EXPECT_EQ(o.initAgreeingFixes, 1) << mode;  // as printed: from its first fix
   }
   EXPECT_DOUBLE_EQ(fusionOptionsForMode(*parseModeSpec("paper:q=0.001,r=0.8")).paperProcessNoisePerS, 0.001);
   EXPECT_DOUBLE_EQ(fusionOptionsForMode(*parseModeSpec("paper:q=0.001,r=0.8")).markerSigmaDeg, 0.8);
@@ -118,6 +119,7 @@ TEST(ErrorModel, PaperModesHaveNoGateAndNoReinit) {
     const host::FusionOptions o = fusionOptionsForMode(*parseModeSpec(mode));
     EXPECT_EQ(o.gateChi2, defaults.gateChi2) << mode;
     EXPECT_EQ(o.reinitAfterRejections, defaults.reinitAfterRejections) << mode;
+    EXPECT_EQ(o.initAgreeingFixes, defaults.initAgreeingFixes) << mode;
   }
 }
 

@@ -15,7 +15,6 @@ constexpr TimeNs kSpacingNs = kNsPerSec / 4;
 bool AlignmentDriftCheck::add(TimeNs t, const Quat& qCR, double sigmaRad) {
   while (!history_.empty() && (t - history_.front().t > windowNs_ || t < history_.front().t)) history_.pop_front();
   lastStatistic_ = 0.0;
-  bool drifting = false;
   for (const Entry& e : history_) {
     const double dt = nsToSec(t - e.t);
     // What the model lets the true alignment move in dt, plus what the two
@@ -28,10 +27,10 @@ bool AlignmentDriftCheck::add(TimeNs t, const Quat& qCR, double sigmaRad) {
       lastChangeDeg_ = rad2deg(change);
       lastOverS_ = dt;
     }
-    if (statistic > bound_) drifting = true;
   }
   if (history_.empty() || t - history_.back().t >= kSpacingNs) history_.push_back({t, qCR, sigmaRad});
-  return drifting;
+  drifting_ = lastStatistic_ > (drifting_ ? clearBound_ : bound_);
+  return drifting_;
 }
 
 }  // namespace paonav::host

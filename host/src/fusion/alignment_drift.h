@@ -18,7 +18,16 @@
 // p 0.999: chi2 16.27, s ~0.1 deg) that is r > ~0.086 deg/s (5 deg/min)
 // on a still IMU; a real IMUPLUS heading drift is 0.5-1 deg/min (the
 // simulator's 0.5).
+//
+// Hysteresis: once flagged, the check stays flagged until the largest
+// change falls below a lower bound (clearBound). A drift near the detection
+// limit moves the statistic around the bound with the fragment's motion;
+// without it the flag toggled, and whatever the last update before an
+// occlusion said was carried through the whole occlusion, so a drift that
+// had been seen went on unflagged on the IMU alone. A single noise spike
+// falls back well below the lower bound at the next updates.
 
+#include <algorithm>
 #include <deque>
 
 #include "paonav/common/clock.h"
@@ -28,14 +37,21 @@ namespace paonav::host {
 
 class AlignmentDriftCheck {
  public:
-  AlignmentDriftCheck(double randomWalkDegPerSqrtS, double windowS, double chi2Bound)
-      : randomWalkRad_(deg2rad(randomWalkDegPerSqrtS)), windowNs_(secToNs(windowS)), bound_(chi2Bound) {}
+  // chi2Clear <= chi2Bound: the bound below which a flagged check clears.
+  AlignmentDriftCheck(double randomWalkDegPerSqrtS, double windowS, double chi2Bound, double chi2Clear)
+      : randomWalkRad_(deg2rad(randomWalkDegPerSqrtS)), windowNs_(secToNs(windowS)), bound_(chi2Bound),
+        clearBound_(std::min(chi2Clear, chi2Bound)) {}
 
   // The alignment after an accepted update at t (ns, increasing) and its
   // 1-sigma uncertainty (rad). True when it moved beyond the bound from one
-  // of the last windowS seconds.
+  // of the last windowS seconds, and, once true, until the largest change
+  // is below the clear bound.
   bool add(TimeNs t, const Quat& qCR, double sigmaRad);
-  void clear() { history_.clear(); }
+  bool drifting() const { return drifting_; }
+  void clear() {
+    history_.clear();
+    drifting_ = false;
+  }
   // The largest normalised change (squared, in units of the bound's chi2) of the last add().
   double lastStatistic() const { return lastStatistic_; }
   double lastChangeDeg() const { return lastChangeDeg_; }
@@ -49,7 +65,8 @@ class AlignmentDriftCheck {
   };
   double randomWalkRad_;
   TimeNs windowNs_;
-  double bound_;
+  double bound_, clearBound_;
+  bool drifting_ = false;
   std::deque<Entry> history_;  // one entry per kSpacingNs at most
   double lastStatistic_ = 0.0, lastChangeDeg_ = 0.0, lastOverS_ = 0.0;
 };

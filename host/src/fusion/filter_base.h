@@ -25,7 +25,7 @@ class FilterBase : public OrientationFilter {
   explicit FilterBase(const FusionOptions& options)
       : options_(options),
         drift_(options.consistencyDriftRandomWalkDegPerSqrtS, options.consistencyDriftWindowS,
-               chiSquareQuantile(3, options.consistencyDriftP)) {}
+               chiSquareQuantile(3, options.consistencyDriftP), chiSquareQuantile(3, options.consistencyDriftClearP)) {}
 
   FusionKind kind() const override { return options_.kind; }
   bool needsImu() const override { return true; }
@@ -79,6 +79,12 @@ class FilterBase : public OrientationFilter {
   static constexpr double kImuTurnWindowS = 0.2;
   std::deque<std::pair<TimeNs, Quat>> recentQRI_;
   bool drifting_ = false;
+  // The fixes in a row that agree, while (re-)initialising: R_C_R and its
+  // covariance (FusionOptions::initAgreeingFixes), and when the last came.
+  std::deque<std::pair<Quat, Mat3>> initCandidates_;
+  TimeNs lastCandidateT_ = 0;
+  // Whether z makes initAgreeingFixes agreeing fixes in a row (it is kept).
+  bool initialFixesAgree(const Quat& zCA, const MarkerNoise& noise);
 };
 
 }  // namespace paonav::host

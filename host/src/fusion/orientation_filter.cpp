@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <Eigen/Eigenvalues>
@@ -116,7 +117,31 @@ void FilterBase::reset() {
   disagreement_ = false;
   drift_.clear();
   drifting_ = false;
+  initCandidates_.clear();
   resetState();
+}
+
+bool FilterBase::initialFixesAgree(const Quat& zCA, const MarkerNoise& noise) {
+  const auto k = static_cast<size_t>(std::max(1, options_.initAgreeingFixes));
+  if (k == 1 || !needsImu() || !qRI_ || !qAI_) return true;
+  const Quat qCR = (zCA * (*qAI_) * qRI_->conjugate()).normalized();
+  // "In a row": a gap longer than the optical timeout (an occlusion, or
+  // frames the pipeline did not pass on, poor or unresolved) starts over.
+  if (!initCandidates_.empty() && nsToSec(t_ - lastCandidateT_) > options_.opticalTimeoutS) initCandidates_.clear();
+  lastCandidateT_ = t_;
+  // Both alignments carry their fix's noise and the IMU's white noise.
+  const double sW = deg2rad(options_.imuWhiteSigmaDeg);
+  for (const auto& [q, c] : initCandidates_) {
+    const Vec3 d = logQuat((q * qCR.conjugate()).normalized());
+    const Mat3 s = c + noise.covariance + 2.0 * sW * sW * Mat3::Identity();
+    if (!(d.dot(s.ldlt().solve(d)) <= options_.gateChi2)) {
+      initCandidates_.clear();
+      break;
+    }
+  }
+  initCandidates_.emplace_back(qCR, noise.covariance);
+  while (initCandidates_.size() > k) initCandidates_.pop_front();
+  return initCandidates_.size() >= k;
 }
 
 Status FilterBase::propagate(TimeNs t, const std::optional<Quat>& qRI) {
@@ -168,6 +193,14 @@ Result<FusionUpdate> FilterBase::update(const MarkerObservation& z) {
     sigma.covariance = c + floor * floor * Mat3::Identity();
   }
   if (!valid_ || consecutiveRejected_ >= options_.reinitAfterRejections) {
+    // A re-initialisation waits for agreeing fixes too: it starts from
+    // fixes without a prediction (pipeline.cpp), as the first start does.
+    if (!initialFixesAgree(zq, sigma)) {
+      u.reason = "initialising: " + std::to_string(initCandidates_.size()) + " of " +
+                 std::to_string(options_.initAgreeingFixes) + " agreeing marker fixes";
+      return u;
+    }
+    initCandidates_.clear();
     std::string reason;
     if (!doInitialise(zq, sigma, &reason)) {
       u.reason = reason;
@@ -250,7 +283,11 @@ FilterEstimate FilterBase::estimate() const {
   if (valid_) {
     fillEstimate(&e);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(e.covariance);
-    e.sigmaDeg = rad2deg(std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
+    // A covariance that is not finite says nothing: infinitely uncertain,
+    // never a perfect 0 (std::max(0, NaN) is 0).
+    const double largest = es.eigenvalues().maxCoeff();
+    e.sigmaDeg = e.covariance.allFinite() && std::isfinite(largest) ? rad2deg(std::sqrt(std::max(0.0, largest)))
+                                                                    : std::numeric_limits<double>::infinity();
     e.quality = qualityFrom(e.sigmaDeg, e.optical);
   }
   return e;

@@ -63,6 +63,7 @@ host::FusionOptions fusionOptionsForMode(const ModeSpec& mode) {
     // so no run of rejections that would re-initialise (and re-align) it.
     f.gateChi2 = std::numeric_limits<double>::infinity();
     f.reinitAfterRejections = std::numeric_limits<int>::max();
+    f.initAgreeingFixes = 1;
   }
   return f;
 }

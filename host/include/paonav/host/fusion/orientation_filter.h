@@ -76,6 +76,14 @@ struct FusionOptions {
   // Consecutive gated updates after which the filter re-initialises from the
   // marker (a wrong initialisation must not lock the filter out forever).
   int reinitAfterRejections = 15;
+  // Start (and re-initialise) only from this many marker fixes in a row whose
+  // alignments R_C_R (the fix with the IMU's rotation between them taken
+  // out) agree within gateChi2. A planar marker's pose has a mirrored twin;
+  // at grazing views noise picks the wrong one in some frames, and a filter
+  // started on it follows the mirror afterwards, since every later frame is
+  // resolved by its prediction. Independent frames rarely pick the mirror
+  // several times in a row. 1: the first fix (the paper's filter).
+  int initAgreeingFixes = 5;
   // Camera/IMU consistency (DESIGN §7): the NIS of the last
   // consistencyWindow accepted updates (the 3-dof marker innovation: for
   // mekf and paper it is the marker against the IMU's prediction) summed and
@@ -105,6 +113,11 @@ struct FusionOptions {
   double consistencyDriftWindowS = 10.0;
   double consistencyDriftRandomWalkDegPerSqrtS = 0.05;
   double consistencyDriftP = 0.999;
+  // A flagged drift clears only once the largest change is within
+  // chi-square at this probability (hysteresis, alignment_drift.h): 0.9 is
+  // 6.25 against the 16.27 that flags; a lone spike falls back below it at
+  // the next updates, a drift near the detection limit does not.
+  double consistencyDriftClearP = 0.9;
   // While the IMU turns at a rate w its latency moves the estimated
   // alignment by up to w x this for the move's length (and back); the check
   // allows it as part of that alignment's uncertainty. 0.02 s: twice the
