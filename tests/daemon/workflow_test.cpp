@@ -4,6 +4,7 @@
 // daemon_integration_test.cpp).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -238,6 +239,43 @@ TEST_F(WorkflowTest, ImuOnlyForLongerThanTheLimitIsNotLive) {
   e.optical = true;  // seen again
   e.timeSinceOpticalS = 0.01;
   EXPECT_TRUE(wf_->navState(t_, {}).live());
+}
+
+TEST_F(WorkflowTest, AnEstimateMoreUncertainThanTheLimitIsNotLive) {
+  // A small, far or oblique marker: the fusion follows poor poses and says
+  // so in its sigma; the number is then not live, whatever its mode.
+  options_.maxLiveSigmaDeg = 1.0;
+  make();
+  ASSERT_EQ(runCalibration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runRegistration().code(), v1::REPLY_CODE_OK);
+  ASSERT_EQ(runTrack().code(), v1::REPLY_CODE_OK);
+  auto& e = pipe_->scriptedEstimate();
+  e.sigmaDeg = 0.9;
+  EXPECT_TRUE(wf_->navState(t_, {}).live());
+  e.sigmaDeg = 2.4;
+  auto nav = wf_->navState(t_, {});
+  EXPECT_EQ(nav.mode(), v1::NAV_MODE_TRACKING_OPTICAL);
+  EXPECT_FALSE(nav.live());
+  EXPECT_EQ(nav.reason(), "estimate uncertain: 2.4 deg (1 sigma) above 1 deg; the marker is too far, too small or too "
+                          "oblique to the camera");
+  EXPECT_DOUBLE_EQ(nav.quality().orientation_sigma_deg(), 2.4);
+  e.optical = false;  // IMU only carries the uncertainty on
+  e.timeSinceOpticalS = 2.0;
+  EXPECT_FALSE(wf_->navState(t_, {}).live());
+  e.optical = true;  // good poses again
+  e.timeSinceOpticalS = 0.01;
+  e.sigmaDeg = std::nan("");  // an uncertainty that is not a number is no certainty
+  EXPECT_FALSE(wf_->navState(t_, {}).live());
+  e.sigmaDeg = 0.4;
+  EXPECT_TRUE(wf_->navState(t_, {}).live());
+  // Every later angle is relative to t0: it is not taken from an uncertain estimate.
+  e.sigmaDeg = 1.5;
+  const auto refused = send([](v1::Command* c) {
+    c->mutable_track();
+    c->set_force(true);  // tracking is running
+  });
+  EXPECT_EQ(refused.code(), v1::REPLY_CODE_PRECONDITION_FAILED);
+  EXPECT_NE(refused.message().find("uncertain (1.5 deg"), std::string::npos) << refused.message();
 }
 
 TEST_F(WorkflowTest, AnIdentityAlarmOrUntrustedInputIsNeverLive) {

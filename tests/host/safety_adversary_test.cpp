@@ -2,8 +2,8 @@
 // part 4): the mekf, its consistency tests, the slow drift check and the
 // planar pose's ambiguity test, attacked with inputs the filter's own model
 // does not generate. The probes that expose a defect not fixed here are in
-// tests/host/probes/ (not built); findings and numbers in
-// SAFETY-FINDINGS-S5.md of the review.
+// tests/host/probes/ (not built); the faults and their numbers are in
+// deploy/SECURITY.md ("Known faults of the fusion itself").
 
 #include <gtest/gtest.h>
 
@@ -50,9 +50,12 @@ McResult monteCarlo(const FusionOptions& truthModel, const FusionOptions& filter
     const FusionOptions& o = truthModel;
     Quat qCR = expQuat(g3(1.0));
     Vec3 b = g3(deg2rad(o.imuAbsoluteSigmaDeg));
-    FusionOptions mo = filterOptions;
+    // The NEES from the first frame on: the filter starts from it.
+    FusionOptions fo = filterOptions;
+    fo.initAgreeingFixes = 1;
+    FusionOptions mo = fo;
     mo.kind = FusionKind::kMarkerOnly;
-    auto mekf = makeOrientationFilter(filterOptions), marker = makeOrientationFilter(mo);
+    auto mekf = makeOrientationFilter(fo), marker = makeOrientationFilter(mo);
     EXPECT_TRUE(mekf->setCalibration(qAI).ok());
     EXPECT_TRUE(marker->setCalibration(qAI).ok());
     const double dt = 1.0 / kImuHz, phi = std::exp(-dt / o.imuErrorCorrelationS);
@@ -154,7 +157,7 @@ TEST(SafetyConsistencyTest, TheMonteCarloCriteriaPassTheNominalFilterAndRejectAM
   FusionOptions noWalk = nominal;
   noWalk.alignmentRandomWalkDegPerSqrtS = 0.0;
   const McResult rW = monteCarlo(nominal, noWalk, 1.0, kRuns);
-  printMc("alignment random walk x0", rW);  // at the edge of the criteria: SAFETY-FINDINGS-S5.md
+  printMc("alignment random walk x0", rW);  // at the edge of the criteria: printed, not asserted
 
   FusionOptions noWhite = nominal;
   noWhite.imuWhiteSigmaDeg = 0.0;
@@ -275,6 +278,25 @@ TEST(SafetyGrazingTest, TheProductMarkerAtGrazingViewsWithPixelNoiseIsNeverShown
     EXPECT_EQ(o.wrongInit, 0);
     EXPECT_EQ(o.liveWrongFrames, 0);
     EXPECT_LT(o.maxLiveErrDeg, 3.0);
+  }
+}
+
+// Finding F1 of the safety review: smaller or farther markers at grazing
+// views with 1-2 px corners, where single frames pick the mirrored IPPE
+// solution often enough that a filter started from one of them followed the
+// mirror and was shown live 120-164 deg wrong (the product's 35 mm marker at
+// 0.40 m with 2 px among them). The filter starts only from fixes that
+// agree (FusionOptions::initAgreeingFixes), so no run starts on the mirror;
+// what noise is left in poses this poor raises the filter's own sigma above
+// what is shown live (WorkflowOptions::maxLiveSigmaDeg).
+TEST(SafetyGrazingTest, ASmallFarMarkerAtGrazingViewsIsNeverShownLiveOnTheMirroredSolution) {
+  for (const GrazingCase& c : {GrazingCase{60.0, 0.020, 0.30, 1.0}, GrazingCase{70.0, 0.020, 0.30, 2.0},
+                               GrazingCase{80.0, 0.020, 0.30, 2.0}, GrazingCase{60.0, 0.020, 0.40, 2.0},
+                               GrazingCase{75.0, 0.020, 0.40, 2.0}, GrazingCase{70.0, 0.035, 0.40, 2.0}}) {
+    const GrazingOutcome o = runGrazing(c, 20);
+    printGrazing(c, o);
+    EXPECT_LT(o.maxInitErrDeg, 20.0) << "a run started on the mirrored solution";
+    EXPECT_EQ(o.liveWrongFrames, 0);
   }
 }
 

@@ -9,7 +9,7 @@ if(TARGET paonav-validate)
     LIBS paonav::validate)
 endif()
 # Probes of the accuracy claims (adversarial review of issue 15): each failing
-# test is an open finding (/work/wt/ACCURACY-FINDINGS.md at the time).
+# test is an open finding.
 if(TARGET paonav-validate)
   paonav_add_test(NAME validate_accuracy_adversary_tests LABEL integration TIMEOUT 600
     SOURCES accuracy_adversary_test.cpp

@@ -1,5 +1,5 @@
 // Probes of the accuracy claims (issue 15), written by an adversarial review
-// (/work/wt/ACCURACY-FINDINGS.md). Each test states what the study claims
+// of the validation study. Each test states what the study claims
 // and checks it; a failing test is an open finding, not a flaky one. The
 // rendered runs are small (one case, a few reorientations, 960x540).
 

@@ -79,6 +79,7 @@ Result<DaemonConfig> readDaemonConfig(const TomlDocument& doc) {
 
   c.trackMaxOpticalAgeS = r.number("track.max_optical_age_s", c.trackMaxOpticalAgeS, {0.01, 10});
   c.trackMaxImuOnlyS = r.number("track.max_imu_only_s", c.trackMaxImuOnlyS, {0, 3600});
+  c.trackMaxLiveSigmaDeg = r.number("track.max_live_sigma_deg", c.trackMaxLiveSigmaDeg, {0, 90});
 
   c.navRateHz = r.number("nav.rate_hz", c.navRateHz, {1, 1000});
   c.healthPeriodS = r.number("nav.health_period_s", c.healthPeriodS, {0.1, 60});

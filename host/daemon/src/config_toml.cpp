@@ -99,6 +99,7 @@ std::string processingConfigToml(const DaemonConfig& c) {
   t.table("track");
   t.number("max_optical_age_s", c.trackMaxOpticalAgeS);
   t.number("max_imu_only_s", c.trackMaxImuOnlyS);
+  t.number("max_live_sigma_deg", c.trackMaxLiveSigmaDeg);
   t.table("nav");
   t.number("rate_hz", c.navRateHz);
   t.number("health_period_s", c.healthPeriodS);

@@ -133,6 +133,7 @@ Status Daemon::initCore() {
   w.planFromConfig = config_.planFromConfig;
   w.trackMaxOpticalAgeS = config_.trackMaxOpticalAgeS;
   w.maxImuOnlyS = config_.trackMaxImuOnlyS;
+  w.maxLiveSigmaDeg = config_.trackMaxLiveSigmaDeg;
   w.version = PAONAV_VERSION;
   workflow_ = std::make_unique<Workflow>(w, pipeline_.get(), store);
   for (const auto& n : workflow_->restore()) {

@@ -259,6 +259,15 @@ v1::CommandReply Workflow::track(const v1::TrackCommand& c, bool force) {
   if (!est.valid || !est.optical || est.timeSinceOpticalS < 0 || est.timeSinceOpticalS > options_.trackMaxOpticalAgeS)
     return precondition("the marker is not seen by the camera: t0 needs a current optical fix");
   if (est.disagreement) return precondition("camera and IMU disagree: t0 needs consistent inputs");
+  // Every later angle is relative to the t0 estimate: it must be as sure as
+  // a live number.
+  if (options_.maxLiveSigmaDeg > 0 && !(est.sigmaDeg <= options_.maxLiveSigmaDeg)) {
+    std::ostringstream m;
+    m.precision(2);
+    m << "the estimate is uncertain (" << est.sigmaDeg << " deg, 1 sigma, above " << options_.maxLiveSigmaDeg
+      << " deg): t0 needs the marker nearer, larger or facing the camera";
+    return precondition(m.str());
+  }
   const auto qRI0 = pipeline_->imuAt(t0);
   if (!qRI0) return precondition("no IMU orientation at t0");
 
@@ -380,6 +389,13 @@ v1::NavState Workflow::navState(TimeNs t, const InputCondition& input) const {
     m.precision(3);
     m << "marker not seen for " << est.timeSinceOpticalS << " s: IMU only for longer than " << options_.maxImuOnlyS
       << " s drifts, show the marker to the camera";
+    reason = m.str();
+    trusted = false;
+  } else if (tracking_ && est.valid && options_.maxLiveSigmaDeg > 0 && !(est.sigmaDeg <= options_.maxLiveSigmaDeg)) {
+    std::ostringstream m;
+    m.precision(2);
+    m << "estimate uncertain: " << est.sigmaDeg << " deg (1 sigma) above " << options_.maxLiveSigmaDeg
+      << " deg; the marker is too far, too small or too oblique to the camera";
     reason = m.str();
     trusted = false;
   }

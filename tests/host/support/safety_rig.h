@@ -19,6 +19,8 @@
 #include <random>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
+
 #include "paonav/common/scenario.h"
 #include "paonav/host/fusion/orientation_filter.h"
 #include "paonav/host/pose/corner_noise.h"
@@ -29,10 +31,12 @@ namespace paonav::host::safety {
 
 using Corners = std::array<Eigen::Vector2d, 4>;
 
-inline constexpr double kMaxImuOnlyS = 20.0;  // WorkflowOptions::maxImuOnlyS default
+inline constexpr double kMaxImuOnlyS = 20.0;     // WorkflowOptions::maxImuOnlyS default
+inline constexpr double kMaxLiveSigmaDeg = 1.0;  // WorkflowOptions::maxLiveSigmaDeg default
 
 inline bool shownLive(const FilterEstimate& e) {
-  return e.valid && !e.disagreement && (e.optical || e.timeSinceOpticalS <= kMaxImuOnlyS);
+  return e.valid && !e.disagreement && (e.optical || e.timeSinceOpticalS <= kMaxImuOnlyS) &&
+         e.sigmaDeg <= kMaxLiveSigmaDeg;
 }
 
 inline std::optional<Corners> projectCorners(const CameraIntrinsics& k, const Pose& T, double size) {
@@ -58,6 +62,7 @@ class Rig {
   struct Frame {
     bool pose = false, fused = false, ambiguous = false, choseByImu = false;
     Quat z = Quat::Identity();
+    double sigmaDeg = 0.0;  // the pose's largest 1 sigma (its Jacobian covariance)
   };
 
   OrientationFilter& filter() { return *filter_; }
@@ -77,6 +82,7 @@ class Rig {
     r.choseByImu = pose->choseByPrediction;
     const PoseSolution& best = pose->best();
     r.z = best.cameraMarker.q;
+    r.sigmaDeg = rad2deg(std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Mat3>(best.rotationCovariance).eigenvalues().maxCoeff())));
     if (!pose->poor) cornerNoise_.add(best.reprojectionErrorPx);
     if (pose->poor || (pose->ambiguous && !pose->resolvedByPrediction)) return r;
     const MarkerObservation z{t, best.cameraMarker.q, options_.markerSigmaDeg * std::max(1.0, best.reprojectionErrorPx / 0.5),
@@ -345,6 +351,9 @@ struct GrazingCase {
 struct GrazingOutcome {
   int runs = 0, frames = 0, fusedOver5Deg = 0, liveWrongFrames = 0, wrongInit = 0, ambiguous = 0;
   double maxLiveErrDeg = 0.0;
+  double sigmaAtMaxLiveErrDeg = 0.0;  // the filter's own 1 sigma at that frame
+  double maxInitErrDeg = 0.0;         // the largest error of a run's first estimate
+  double maxFusedSigmaDeg = 0.0;      // the largest 1 sigma of a fused pose
 };
 
 inline GrazingOutcome runGrazing(const GrazingCase& c, int runs, double priorSigmaPx = 0.25) {
@@ -377,12 +386,15 @@ inline GrazingOutcome runGrazing(const GrazingCase& c, int runs, double priorSig
       ++o.frames;
       o.ambiguous += f.ambiguous;
       if (f.fused && errDeg(f.z, qCA) > 5.0) ++o.fusedOver5Deg;
+      if (f.fused) o.maxFusedSigmaDeg = std::max(o.maxFusedSigmaDeg, f.sigmaDeg);
       if (!initialised && e.valid) {
         initialised = true;
+        o.maxInitErrDeg = std::max(o.maxInitErrDeg, errDeg(e.qCA, qCA));
         if (errDeg(e.qCA, qCA) > 5.0) ++o.wrongInit;
       }
       if (shownLive(e)) {
         const double err = errDeg(e.qCA, qCA);
+        if (err > o.maxLiveErrDeg) o.sigmaAtMaxLiveErrDeg = e.sigmaDeg;
         o.maxLiveErrDeg = std::max(o.maxLiveErrDeg, err);
         if (err > 5.0) ++o.liveWrongFrames;
       }
@@ -393,9 +405,10 @@ inline GrazingOutcome runGrazing(const GrazingCase& c, int runs, double priorSig
 
 inline void printGrazing(const GrazingCase& c, const GrazingOutcome& o) {
   std::printf("tilt %.0f deg, %.0f mm at %.2f m, %.1f px: %d runs, %d frames, %d ambiguous, %d fused >5 deg off; "
-              "initialised >5 deg off in %d runs; shown live >5 deg wrong in %d frames, max %.1f deg\n",
+              "initialised >5 deg off in %d runs (max %.1f deg); shown live >5 deg wrong in %d frames, max %.1f deg (its sigma %.2f deg); "
+              "largest sigma fused %.2f deg\n",
               c.tiltDeg, 1000.0 * c.sizeM, c.distanceM, c.cornerSigmaPx, o.runs, o.frames, o.ambiguous, o.fusedOver5Deg,
-              o.wrongInit, o.liveWrongFrames, o.maxLiveErrDeg);
+              o.wrongInit, o.maxInitErrDeg, o.liveWrongFrames, o.maxLiveErrDeg, o.sigmaAtMaxLiveErrDeg, o.maxFusedSigmaDeg);
 }
 
 }  // namespace paonav::host::safety

@@ -129,6 +129,7 @@ struct DaemonConfig {
   // [track]
   double trackMaxOpticalAgeS = 0.25;  // t0 needs an optical fix this recent
   double trackMaxImuOnlyS = 20.0;     // IMU only for longer than this: not live (0: no limit; why 20: workflow.h)
+  double trackMaxLiveSigmaDeg = 1.0;  // the estimate's own 1 sigma above this: not live (0: no limit; why: workflow.h)
   // [nav]
   double navRateHz = 100.0;  // timer rate while the IMU is silent (IMU samples drive it otherwise)
   double healthPeriodS = 1.0;

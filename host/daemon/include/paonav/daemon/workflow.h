@@ -49,6 +49,15 @@ struct WorkflowOptions {
   // missed reaches the 2 deg tolerance after 2 / 0.086 = 23 s; 20 s leaves
   // 0.3 deg for the error the estimate already had when the marker was hidden.
   double maxImuOnlyS = 20.0;
+  // An estimate whose own 1 sigma (the largest axis) is above this is not
+  // live ([track] max_live_sigma_deg; 0: no limit). The fusion knows when
+  // a small, far or oblique marker gives poor poses (the pose Jacobian's
+  // covariance); at 2 sigma per axis 1 deg keeps the error within the 2 deg
+  // a reorientation is planned to. The product's 35 mm marker at 0.2 m
+  // gives 0.3-0.5 deg even at 80 deg of tilt; a 20 mm marker at 0.4 m
+  // with 2 px corners gave 2-2.6 deg when it was 7 deg wrong (the safety
+  // tests, tests/host/safety_adversary_test.cpp).
+  double maxLiveSigmaDeg = 1.0;
   double imuHistoryS = 12.0;  // IMU samples kept for the registration window
   std::string version = "0";
 };
