@@ -30,12 +30,16 @@ double resumedAfterMs(const LoopbackSystem& s, TimeNs since) {
 }
 
 // Garbage of every kind a broken or hostile peer could send on a device port.
+// The oversized message comes once, last: over the IMU subscriber's limit
+// libzmq drops the connection (paonavd heals it after 1 s of silence), so
+// one in every six made it drop before the rest of the garbage could reach
+// the parser, and whether any was counted became a race.
 void sendGarbage(zmq::socket_t& pub, const std::string& topic, std::mt19937& rng, int count) {
   std::uniform_int_distribution<int> byte(0, 255), len(0, 3000);
   for (int i = 0; i < count; ++i) {
     std::string junk(static_cast<size_t>(len(rng)), '\0');
     for (char& c : junk) c = static_cast<char>(byte(rng));
-    switch (i % 6) {
+    switch (i == count - 1 ? 4 : i % 6 == 4 ? 5 : i % 6) {
       case 0:  // random bytes under the right topic
         pub.send(zmq::buffer(topic), zmq::send_flags::sndmore);
         pub.send(zmq::buffer(junk), zmq::send_flags::none);
