@@ -261,7 +261,7 @@ v1::CommandReply Workflow::track(const v1::TrackCommand& c, bool force) {
   if (est.disagreement) return precondition("camera and IMU disagree: t0 needs consistent inputs");
   // Every later angle is relative to the t0 estimate: it must be as sure as
   // a live number.
-  if (options_.maxLiveSigmaDeg > 0 && !(est.sigmaDeg <= options_.maxLiveSigmaDeg)) {
+  if (tooUncertain(est)) {
     std::ostringstream m;
     m.precision(2);
     m << "the estimate is uncertain (" << est.sigmaDeg << " deg, 1 sigma, above " << options_.maxLiveSigmaDeg
@@ -391,7 +391,7 @@ v1::NavState Workflow::navState(TimeNs t, const InputCondition& input) const {
       << " s drifts, show the marker to the camera";
     reason = m.str();
     trusted = false;
-  } else if (tracking_ && est.valid && options_.maxLiveSigmaDeg > 0 && !(est.sigmaDeg <= options_.maxLiveSigmaDeg)) {
+  } else if (tracking_ && est.valid && tooUncertain(est)) {
     std::ostringstream m;
     m.precision(2);
     m << "estimate uncertain: " << est.sigmaDeg << " deg (1 sigma) above " << options_.maxLiveSigmaDeg

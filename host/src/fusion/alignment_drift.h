@@ -47,7 +47,6 @@ class AlignmentDriftCheck {
   // of the last windowS seconds, and, once true, until the largest change
   // is below the clear bound.
   bool add(TimeNs t, const Quat& qCR, double sigmaRad);
-  bool drifting() const { return drifting_; }
   void clear() {
     history_.clear();
     drifting_ = false;

@@ -147,6 +147,10 @@ class Workflow {
   void fillProgress(v1::CalibrationProgress* out) const;
   v1::TrackingStarted trackingStarted() const;
   v1::NavMode baseMode(const host::NavEstimate& est) const;
+  // The estimate's own 1 sigma above maxLiveSigmaDeg (NaN counts as above).
+  bool tooUncertain(const host::NavEstimate& est) const {
+    return options_.maxLiveSigmaDeg > 0 && !(est.sigmaDeg <= options_.maxLiveSigmaDeg);
+  }
 
   WorkflowOptions options_;
   host::Pipeline* pipeline_;
